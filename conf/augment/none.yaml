@@ -1,0 +1,2 @@
+# No VAE augmentation (paper Table 3, "No Aug").
+name: none

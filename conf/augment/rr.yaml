@@ -1,0 +1,2 @@
+# Random root rotation only (paper Table 3, "RR").
+name: rr

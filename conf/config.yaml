@@ -1,0 +1,32 @@
+# Root config of meva. Compose order: _self_ first, so groups and the experiment preset override
+# these defaults; `ablation` is deliberately NOT in the defaults list (use `+ablation=NAME`).
+defaults:
+  - _self_
+  - paths: default
+  - body: builtin
+  - motion: synthetic
+  - augment: full
+  - video: synthetic
+  - vae: vae_v2
+  - model: meva
+  - eval: default
+  - trainer: quick
+  - experiment: quickstart
+  - override hydra/job_logging: default
+
+# Which stages to run: all | body | vae | video | eval (later stages pull in the earlier ones).
+stage: body
+seed: 0
+# Recompute a stage even if its artifact exists in the run store.
+force: false
+task_name: run
+tags: []
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: ${paths.output_dir}/${task_name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: ${paths.output_dir}/${task_name}_multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}

@@ -1,0 +1,3 @@
+# Procedural human motion (meva.motion.synthetic); the generator lands with the motion issue.
+name: synthetic
+seed: 0

@@ -1,0 +1,1 @@
+"""Geometry: rotation conversions, joint sets and the SMPL-format body model (LBS)."""

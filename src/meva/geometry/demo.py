@@ -1,0 +1,1 @@
+"""Placeholder replaced by the body-model work (see pipeline._stage_body)."""

@@ -1,0 +1,27 @@
+"""The one entry point of meva: ``python src/run.py [stage=...] [+ablation=NAME] [key=value ...]``.
+
+A Hydra app over ``conf/`` (root ``conf/config.yaml``). It only composes the config and hands it
+to :func:`meva.pipeline.run`, which runs the stages the experiment needs.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+# torch 2.13 + Lightning 2.6 emit a pytree LeafSpec FutureWarning on import; filter it once, here.
+warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+
+import hydra  # noqa: E402
+from omegaconf import DictConfig  # noqa: E402
+
+from meva.pipeline import run  # noqa: E402
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def main(cfg: DictConfig) -> float | None:
+    """Run the configured stages; return the optimised metric (for sweepers), if any."""
+    return run(cfg)
+
+
+if __name__ == "__main__":
+    main()

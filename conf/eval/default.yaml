@@ -1,7 +1,22 @@
-# The evaluation protocol (see meva.evaluation.protocol); filled by the evaluation stage.
+# The evaluation protocol: every key is a field of meva.evaluation.protocol.Protocol (build it
+# with Protocol.from_mapping(cfg.eval)); its card() is printed with every table.
+# Defaults follow the original code's evaluation (eval_meva.py, MEVA_REFERENCE §5-6), with
+# PA-MPJPE in the correct direction (prediction aligned onto the ground truth).
+# Joint set: common14 | smpl24 | h36m17.
 joint_set: common14
-window: 90
+# Root subtracted before MPJPE / accel / vel: hips_midpoint (common-14 joints 2, 3) | a joint
+# index (0 for smpl24 / h36m17) | none.
+pelvis: hips_midpoint
+# Long sequences: the model's own window; overlap O (even for cut); seam: none | cut | blend.
+window: ${model.seqlen}
 overlap: 10
 seam: cut
+# Exclude frames whose `valid` is false (and acceleration / velocity terms touching them).
 use_valid_mask: true
+fps: 30.0
+# mm/frame^2 (the community convention, velocity in mm/frame) | mm/s^2 (x fps^2, velocity x fps).
+accel_units: mm/frame^2
+# Rotation post-filter before forward kinematics: none | average (the paper) |
+# causal_slerp (the original code; ratio) | one_euro (min_cutoff, beta, d_cutoff, fps).
 post_filter: none
+post_filter_params: {}

@@ -166,7 +166,7 @@ class OneEuroFilter:
     """
 
     min_cutoff: float = 1.0
-    beta: float = 0.5
+    beta: float = 2.0
     d_cutoff: float = 1.0
     fps: float = 30.0
 

@@ -1,0 +1,7 @@
+# Overlapping windows cross-faded linearly across each overlap (no hard cut at the seams).
+# python src/run.py eval=blend
+defaults:
+  - default
+  - _self_
+seam: blend
+overlap: 10

@@ -152,7 +152,7 @@ def test_stored_config_disagreeing_with_the_request_is_an_error(tmp_path):
         _run(store, fn)
     assert fn.calls == []
     artifact.mark_done()  # as if a colliding key had produced a complete artifact
-    with pytest.raises(ConfigMismatchError, match="hash collision, an edited config.yaml"):
+    with pytest.raises(ConfigMismatchError, match=r"hash collision, an edited config\.yaml"):
         _run(store, fn)
     assert fn.calls == []
 

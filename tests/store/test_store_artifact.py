@@ -91,9 +91,10 @@ def test_verify_names_each_missing_or_changed_file(artifact):
         "c.bin: content changed (SHA-256 differs from the manifest)",
     ]
     assert artifact.status is Status.BROKEN
-    (artifact.path / "DONE").write_text("{trunc")
-    assert artifact.verify()[0].startswith("DONE manifest is unreadable")
-    assert artifact.status is Status.BROKEN
+    for bad_manifest in ("{trunc", '{"files": {"a.bin": {"size": 4}}}', '{"files": [1]}'):
+        (artifact.path / "DONE").write_text(bad_manifest)
+        assert artifact.verify()[0].startswith("DONE manifest is unreadable")
+        assert artifact.status is Status.BROKEN
 
 
 def test_manifest_copied_from_another_key_is_broken(tmp_path, artifact):

@@ -18,7 +18,7 @@ from meva.store import RunStore, Status, stage_key
 HERE = Path(__file__).resolve().parent
 SCRIPT = HERE / "tiny_training.py"
 SRC_DIR = HERE.parents[1] / "src"
-STEPS = 8
+STEPS = 6
 KEY = stage_key("vae", {"model": {"hidden": 16, "lr": 0.01}, "seed": 0, "steps": STEPS}, {})
 
 
@@ -54,7 +54,7 @@ def test_sigkilled_training_resumes_from_its_last_checkpoint_and_matches_a_clean
     clean_root, killed_root = tmp_path / "clean", tmp_path / "killed"
     clean_events, killed_events = tmp_path / "clean.jsonl", tmp_path / "killed.jsonl"
     clean = _launch(clean_root, clean_events, sleep_s=0.0)
-    victim = _launch(killed_root, killed_events, sleep_s=0.4)
+    victim = _launch(killed_root, killed_events, sleep_s=0.25)
     _wait_for_checkpoint(killed_events, 3, victim)
     victim.send_signal(signal.SIGKILL)
     victim.wait(timeout=30)

@@ -173,3 +173,18 @@ def test_stage_returning_no_mapping_leaves_the_artifact_partial(tmp_path):
     assert store.artifact("vae", KEY).status is Status.PARTIAL
     assert [a.key for a in store.artifacts()] == [KEY]
     assert store.artifacts("video") == []
+
+
+def test_config_yaml_round_trip_of_awkward_values_still_matches_on_reuse(tmp_path):
+    config = {
+        "tiny": 1e-20, "huge": 1e20, "inf": float("inf"), "int_float": 3.0, "big": 2**70,
+        "yes": "yes", "numeric_text": "1.0", "none": None, "nested": [[1, 2.5], {"x": "ü"}],
+    }  # fmt: skip
+    key = stage_key("eval", config, {"video": "video-0123456789abcdef"})
+    store, fn = RunStore(tmp_path / "runs"), CountingStage()
+    for _ in range(2):
+        result = run_stage(
+            store, "eval", key, config, fn, upstream={"video": "video-0123456789abcdef"}
+        )
+    assert fn.calls == [False] and result.reused
+    assert result.artifact.read_config()["config"] == config

@@ -94,13 +94,18 @@ class Artifact:
         try:
             manifest = self.read_json(MANIFEST_NAME)
             files = manifest["files"]
-            if manifest.get("stage") != self.stage or manifest.get("key") != self.key:
-                return [
-                    f"{MANIFEST_NAME} belongs to {manifest.get('stage')} {manifest.get('key')}, "
-                    f"not to {self.stage} {self.key} (was the folder renamed or copied?)"
-                ]
+            if not all(
+                isinstance(entry["size"], int) and isinstance(entry["sha256"], str)
+                for entry in files.values()
+            ):
+                raise ValueError("a file entry lacks an int size or a str sha256")
         except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
-            return [f"{MANIFEST_NAME} manifest is unreadable: {error}"]
+            return [f"{MANIFEST_NAME} manifest is unreadable: {error!r}"]
+        if manifest.get("stage") != self.stage or manifest.get("key") != self.key:
+            return [
+                f"{MANIFEST_NAME} belongs to {manifest.get('stage')} {manifest.get('key')}, "
+                f"not to {self.stage} {self.key} (was the folder renamed or copied?)"
+            ]
         problems = []
         for name, entry in sorted(files.items()):
             file = self.path / name

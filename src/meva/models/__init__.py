@@ -1,0 +1,1 @@
+"""Models: the motion VAE (VAErec / VAErecV2) and, later, the video models (MEVA, VIBE)."""

@@ -174,7 +174,7 @@ def _as_array(x: ArrayLike | None, name: str) -> np.ndarray | None:
     raise TypeError(f"{name}: expected a numpy array or torch tensor, got {type(x).__name__}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class EvalSequence:
     """One evaluated sequence: joints (T, J, 3) in metres, optional vertices and valid mask (T,)."""
 
@@ -226,7 +226,7 @@ class EvalSequence:
         return int(self.pred_joints.shape[0])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class EvalResult:
     """Aggregated metrics with their per-sequence values, per-frame curves and the protocol card.
 

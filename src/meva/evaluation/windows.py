@@ -43,7 +43,7 @@ SEAM_MODES: tuple[str, ...] = ("none", "cut", "blend")
 TensorOrDict = torch.Tensor | Mapping[str, torch.Tensor]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class WindowPiece:
     """The frames one window contributes: local [local_start, local_stop) with ``weights``.
 
@@ -61,7 +61,7 @@ class WindowPiece:
         return bool(np.all(self.weights == 1.0))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields explicitly
 class WindowPlan:
     """Where the windows of an N-frame sequence start and which frames each one contributes.
 

@@ -1,0 +1,33 @@
+# VIBE-format preprocessed databases (meva.video.vibe_db; docs/video.md):
+# {db_dir}/{dataset}_{db_split}_db.pt, joblib files read with a restricted unpickler.
+name: vibe_db
+db_dir: ${paths.data_dir}/vibe_db
+# Training windows: length, the 2D share of each batch (paper: 0.6, i.e. 19 of 32) and whether an
+# extra end-aligned window covers the tail frames (false = VIBE, which drops them).
+seqlen: 90
+data_2d_ratio: 0.6
+tail_window: false
+# The crop around each database bbox, relative to its size (VIBE's keypoint transform: 1.2).
+crop_scale: 1.2
+# Fill common-14 joints missing from the ground-truth part from their OpenPose counterparts.
+openpose_fallback: true
+# Memory-map large arrays of uncompressed databases instead of reading them into RAM.
+mmap: true
+# Per split, the databases to read (MEVA's released train_meva_2, reference §4.4): strides
+# 3DPW 22, MPI-INF-3DHP 90, H36M 45, InstaVariety 90, PennAction 22; w_smpl / w_3d weight the
+# SMPL and 3D losses (H36M w_smpl 0 = the paper's "without H36M SMPL"; a has_smpl key in the
+# database multiplies w_smpl); valid_key names the evaluation mask (null: every frame counts).
+splits:
+  train:
+    insta: {db_split: train, stride: 90, w_smpl: 0.0, w_3d: 0.0, valid_key: null}
+    pennaction: {db_split: train, stride: 22, w_smpl: 0.0, w_3d: 0.0, valid_key: null}
+    3dpw: {db_split: train, stride: 22, w_smpl: 1.0, w_3d: 1.0, valid_key: null}
+    mpii3d: {db_split: train, stride: 90, w_smpl: 0.0, w_3d: 1.0, valid_key: null}
+    h36m: {db_split: train, stride: 45, w_smpl: 0.0, w_3d: 1.0, valid_key: null}
+  # The released model selects its checkpoint on MPI-INF-3DHP's test database.
+  val:
+    mpii3d: {db_split: test, stride: 90, w_smpl: 0.0, w_3d: 1.0, valid_key: null}
+  test:
+    3dpw: {db_split: test, stride: 90, w_smpl: 1.0, w_3d: 1.0, valid_key: valid}
+    mpii3d: {db_split: test, stride: 90, w_smpl: 0.0, w_3d: 1.0, valid_key: null}
+    h36m: {db_split: test, stride: 90, w_smpl: 0.0, w_3d: 1.0, valid_key: null}

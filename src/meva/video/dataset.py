@@ -1,0 +1,384 @@
+"""Video sequences and the torch datasets cut from them: training windows and mixed 2D/3D batches.
+
+Every video source (the simulated benchmark, VIBE-format databases) yields
+:class:`VideoSequence` objects with one schema, so models, training and evaluation never look at
+where the data came from:
+
+- ``features`` (T, D) float32 per-frame image features;
+- ``kp2d`` (T, 14, 3): common-14 keypoints (LSP order, :data:`meva.geometry.joints.COMMON14_NAMES`),
+  crop-normalised x, y in [−1, 1] (:func:`meva.video.camera.normalize_to_crop`) and a confidence
+  (0 = missing: the 2D loss ignores it);
+- ``joints3d`` (T, 14, 3) common-14 and ``joints3d_smpl24`` (T, 24, 3), camera frame (OpenCV,
+  +Y down), metres; ``pose`` (T, 72) SMPL axis-angle with the **camera-frame** root, ``betas``
+  (T, 10), ``trans`` (T, 3) camera-frame SMPL translation — each ``None`` where the source has no
+  such label (2D-only sequences have none of them);
+- ``w_smpl``, ``w_3d`` (T,) float32: per-frame supervision weights of the SMPL and 3D losses
+  (MEVA_REFERENCE §4.4), 0 where the label is absent;
+- ``valid`` (T,) bool: frames that count in evaluation (3DPW's ``campose_valid``);
+- ``occluded`` (T, 14) bool: joints whose image evidence is occluded, when known.
+
+Training windows (:class:`WindowDataset`) are W consecutive frames at a per-dataset stride;
+sequences shorter than W give one window padded by repeating the last frame, with ``mask`` 0 on
+the padding (never skipped). :class:`MixedBatchSampler` builds VIBE's batches: ``int(B·ratio)``
+2D windows first, then 3D windows, in one batch.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from torch.utils.data import ConcatDataset, Dataset, Sampler
+
+__all__ = [
+    "NUM_KEYPOINTS",
+    "MixedBatchSampler",
+    "VideoDatasetPart",
+    "VideoSequence",
+    "WindowDataset",
+    "mixed_training_set",
+    "plan_training_windows",
+    "video_split",
+]
+
+log = logging.getLogger(__name__)
+
+NUM_KEYPOINTS = 14
+
+
+def _check_array(
+    where: str, name: str, value: np.ndarray | None, shape: tuple[int, ...], optional: bool
+) -> None:
+    """Raise a ValueError naming ``where`` and ``name`` unless ``value`` has ``shape`` (−1 any)."""
+    if value is None:
+        if not optional:
+            raise ValueError(f"{where}: {name} is required")
+        return
+    if not isinstance(value, np.ndarray):
+        raise TypeError(f"{where}: {name} must be a numpy array, got {type(value).__name__}")
+    if value.ndim != len(shape) or any(
+        s not in (-1, v) for s, v in zip(shape, value.shape, strict=True)
+    ):
+        want = "(" + ", ".join("?" if s == -1 else str(s) for s in shape) + ")"
+        raise ValueError(f"{where}: {name} must have shape {want}, got {value.shape}")
+
+
+@dataclass(frozen=True)
+class VideoSequence:
+    """One tracked person in one video; the schema is in the module docstring."""
+
+    name: str
+    dataset: str
+    fps: float
+    features: np.ndarray
+    kp2d: np.ndarray
+    w_smpl: np.ndarray
+    w_3d: np.ndarray
+    valid: np.ndarray
+    joints3d: np.ndarray | None = None
+    joints3d_smpl24: np.ndarray | None = None
+    pose: np.ndarray | None = None
+    betas: np.ndarray | None = None
+    trans: np.ndarray | None = None
+    bbox: np.ndarray | None = None
+    occluded: np.ndarray | None = None
+    frame_id: np.ndarray | None = None
+    subject: str = field(default="")
+
+    def __post_init__(self) -> None:
+        where = f"sequence {self.dataset}/{self.name}"
+        T = self.features.shape[0] if isinstance(self.features, np.ndarray) else -1
+        if T < 1:
+            raise ValueError(f"{where}: features must be a non-empty (T, D) array")
+        _check_array(where, "features", self.features, (T, -1), optional=False)
+        _check_array(where, "kp2d", self.kp2d, (T, NUM_KEYPOINTS, 3), optional=False)
+        for name in ("w_smpl", "w_3d", "valid"):
+            _check_array(where, name, getattr(self, name), (T,), optional=False)
+        _check_array(where, "joints3d", self.joints3d, (T, NUM_KEYPOINTS, 3), optional=True)
+        _check_array(where, "joints3d_smpl24", self.joints3d_smpl24, (T, 24, 3), optional=True)
+        _check_array(where, "pose", self.pose, (T, 72), optional=True)
+        _check_array(where, "betas", self.betas, (T, 10), optional=True)
+        _check_array(where, "trans", self.trans, (T, 3), optional=True)
+        _check_array(where, "bbox", self.bbox, (T, 4), optional=True)
+        _check_array(where, "occluded", self.occluded, (T, NUM_KEYPOINTS), optional=True)
+        _check_array(where, "frame_id", self.frame_id, (T,), optional=True)
+        if self.joints3d is None and np.any(self.w_3d > 0):
+            raise ValueError(f"{where}: w_3d > 0 but the sequence has no joints3d")
+        if (self.pose is None or self.betas is None) and np.any(self.w_smpl > 0):
+            raise ValueError(f"{where}: w_smpl > 0 but the sequence has no pose/betas")
+        if not self.fps > 0:
+            raise ValueError(f"{where}: fps must be positive, got {self.fps}")
+
+    @property
+    def num_frames(self) -> int:
+        """Number of frames T."""
+        return int(self.features.shape[0])
+
+    @property
+    def feature_dim(self) -> int:
+        """Feature dimension D."""
+        return int(self.features.shape[1])
+
+    @property
+    def has_3d(self) -> bool:
+        """True when the sequence carries 3D joint labels (a "3D dataset" sequence)."""
+        return self.joints3d is not None
+
+
+@dataclass(frozen=True)
+class VideoDatasetPart:
+    """The sequences of one dataset of a split (e.g. ``3dpw`` or ``wild3d``) and its training
+    ``stride`` (MEVA_REFERENCE §4.4: 3DPW 22, MPI-INF-3DHP 90, H36M 45, Insta 90, Penn 22)."""
+
+    name: str
+    sequences: list[VideoSequence]
+    stride: int
+
+    @property
+    def has_3d(self) -> bool:
+        """True when the dataset's sequences carry 3D labels (all or none do)."""
+        kinds = {s.has_3d for s in self.sequences}
+        if len(kinds) > 1:
+            raise ValueError(f"dataset {self.name}: mixes sequences with and without 3D labels")
+        return kinds.pop() if kinds else False
+
+    @property
+    def num_frames(self) -> int:
+        """Total frames over the dataset's sequences."""
+        return sum(s.num_frames for s in self.sequences)
+
+
+def plan_training_windows(
+    lengths: Sequence[int], seqlen: int, stride: int, tail: bool
+) -> np.ndarray:
+    """Windows (N, 2) of ``(sequence index, start frame)`` for training.
+
+    Regular windows start at 0, stride, 2·stride, … while they fit (VIBE's ``split_into_chunks``);
+    with ``tail`` an extra end-aligned window covers frames a regular one left out. A sequence
+    shorter than ``seqlen`` gets one window at 0 (padded when read).
+    """
+    if seqlen < 1 or stride < 1:
+        raise ValueError(f"seqlen/stride: expected positive integers, got {seqlen}/{stride}")
+    rows: list[tuple[int, int]] = []
+    for i, n in enumerate(lengths):
+        if n < 1:
+            raise ValueError(f"lengths[{i}]: expected a positive frame count, got {n}")
+        if n <= seqlen:
+            rows.append((i, 0))
+            continue
+        starts = list(range(0, n - seqlen + 1, stride))
+        if tail and starts[-1] + seqlen < n:
+            starts.append(n - seqlen)
+        rows.extend((i, s) for s in starts)
+    return np.asarray(rows, dtype=np.int64).reshape(-1, 2)
+
+
+def _take(array: np.ndarray, start: int, stop: int, length: int) -> np.ndarray:
+    """Frames [start, stop) of ``array`` as a new float32/bool array, edge-padded to ``length``."""
+    out = np.asarray(array[start:stop])
+    if out.shape[0] < length:
+        pad = np.repeat(out[-1:], length - out.shape[0], axis=0)
+        out = np.concatenate([out, pad], axis=0)
+    return np.ascontiguousarray(out)
+
+
+class WindowDataset(Dataset):
+    """Training windows of ``seqlen`` frames cut from ``sequences`` at ``stride``.
+
+    Item ``i`` is a dict of tensors, time first: ``features`` (W, D), ``kp2d`` (W, 14, 3),
+    ``joints3d`` (W, 14, 3), ``pose`` (W, 72), ``betas`` (W, 10), ``w_smpl``, ``w_3d``,
+    ``mask`` (W,) float32 (0 on padding; the weights and keypoint confidences are 0 there too),
+    ``valid`` and ``occluded`` (W,) bool, plus ``sequence`` and ``start`` (int64 scalars).
+    Absent labels are zeros with weight 0.
+    """
+
+    def __init__(
+        self, sequences: Sequence[VideoSequence], seqlen: int, stride: int, tail: bool = True
+    ) -> None:
+        if not sequences:
+            raise ValueError("sequences: expected at least one sequence to cut windows from")
+        dims = {s.feature_dim for s in sequences}
+        if len(dims) != 1:
+            raise ValueError(
+                f"sequences: feature dimensions differ across sequences: {sorted(dims)}"
+            )
+        self.sequences = list(sequences)
+        self.seqlen = int(seqlen)
+        self.windows = plan_training_windows(
+            [s.num_frames for s in self.sequences], self.seqlen, stride, tail
+        )
+        short = sum(s.num_frames < self.seqlen for s in self.sequences)
+        if short:
+            log.info(
+                "%d of %d sequences are shorter than seqlen=%d: one padded, masked window each",
+                short,
+                len(self.sequences),
+                self.seqlen,
+            )
+
+    def __len__(self) -> int:
+        return int(self.windows.shape[0])
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        seq_index, start = (int(v) for v in self.windows[index])
+        seq = self.sequences[seq_index]
+        W = self.seqlen
+        stop = min(start + W, seq.num_frames)
+        real = stop - start
+        mask = np.zeros(W, dtype=np.float32)
+        mask[:real] = 1.0
+
+        def labels(array: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
+            if array is None:
+                return np.zeros((W, *shape), dtype=np.float32)
+            return _take(array, start, stop, W).astype(np.float32, copy=False)
+
+        kp2d = labels(seq.kp2d, (NUM_KEYPOINTS, 3)).copy()
+        kp2d[real:, :, 2] = 0.0
+        occluded = (
+            np.zeros(W, dtype=bool)
+            if seq.occluded is None
+            else _take(seq.occluded, start, stop, W).any(axis=1)
+        )
+        item = {
+            "features": torch.from_numpy(_take(seq.features, start, stop, W)),
+            "kp2d": torch.from_numpy(kp2d),
+            "joints3d": torch.from_numpy(labels(seq.joints3d, (NUM_KEYPOINTS, 3))),
+            "pose": torch.from_numpy(labels(seq.pose, (72,))),
+            "betas": torch.from_numpy(labels(seq.betas, (10,))),
+            "w_smpl": torch.from_numpy(labels(seq.w_smpl, ()) * mask),
+            "w_3d": torch.from_numpy(labels(seq.w_3d, ()) * mask),
+            "mask": torch.from_numpy(mask),
+            "valid": torch.from_numpy(_take(seq.valid, start, stop, W) & (mask > 0)),
+            "occluded": torch.from_numpy(occluded & (mask > 0)),
+            "sequence": torch.tensor(seq_index),
+            "start": torch.tensor(start),
+        }
+        return item
+
+
+class MixedBatchSampler(Sampler[list[int]]):
+    """Batches of ``int(batch_size·ratio_2d)`` 2D windows, then the rest 3D (VIBE/MEVA §4.3).
+
+    Indices address ``ConcatDataset([windows_2d, windows_3d])`` (see :meth:`dataset`). Each part
+    is drawn from its own reshuffled permutation, so every window is used once before any
+    repeats; an epoch is ``num_batches`` batches. Call :meth:`set_epoch` for a new order.
+    """
+
+    def __init__(
+        self,
+        num_2d: int,
+        num_3d: int,
+        batch_size: int,
+        ratio_2d: float,
+        num_batches: int,
+        seed: int,
+    ) -> None:
+        if not 0.0 <= ratio_2d <= 1.0:
+            raise ValueError(f"ratio_2d: expected a fraction in [0, 1], got {ratio_2d}")
+        if batch_size < 1 or num_batches < 1:
+            raise ValueError(
+                "batch_size/num_batches: expected positive integers, got "
+                f"{batch_size}/{num_batches}"
+            )
+        self.batch_2d = int(batch_size * ratio_2d)
+        self.batch_3d = batch_size - self.batch_2d
+        if self.batch_2d and num_2d < 1:
+            raise ValueError(f"ratio_2d={ratio_2d} asks for 2D windows but there are none")
+        if self.batch_3d and num_3d < 1:
+            raise ValueError("the batch needs 3D windows but there are none")
+        self.num_2d, self.num_3d = int(num_2d), int(num_3d)
+        self.num_batches = int(num_batches)
+        self.seed = int(seed)
+        self.epoch = 0
+
+    @staticmethod
+    def dataset(windows_2d: Dataset | None, windows_3d: Dataset | None) -> ConcatDataset:
+        """The dataset the sampler's indices address: 2D windows first, then 3D windows."""
+        parts = [d for d in (windows_2d, windows_3d) if d is not None]
+        if not parts:
+            raise ValueError("windows_2d/windows_3d: expected at least one window dataset")
+        return ConcatDataset(parts)
+
+    def set_epoch(self, epoch: int) -> None:
+        """Reseed the draw order (call once per epoch, like DistributedSampler)."""
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return self.num_batches
+
+    @staticmethod
+    def _stream(rng: np.random.Generator, n: int, offset: int) -> Iterator[int]:
+        while True:
+            yield from (offset + rng.permutation(n)).tolist()
+
+    def __iter__(self) -> Iterator[list[int]]:
+        rng = np.random.default_rng([self.seed, self.epoch])
+        stream_2d = self._stream(rng, self.num_2d, 0) if self.batch_2d else iter(())
+        stream_3d = self._stream(rng, self.num_3d, self.num_2d) if self.batch_3d else iter(())
+        for _ in range(self.num_batches):
+            batch = [next(stream_2d) for _ in range(self.batch_2d)]
+            batch += [next(stream_3d) for _ in range(self.batch_3d)]
+            yield batch
+
+
+def mixed_training_set(
+    parts: Sequence[VideoDatasetPart],
+    seqlen: int,
+    batch_size: int,
+    ratio_2d: float,
+    num_batches: int,
+    seed: int,
+    tail: bool = True,
+) -> tuple[ConcatDataset, MixedBatchSampler]:
+    """Training windows of every part (each at its own stride) and the sampler of mixed batches.
+
+    Use as ``DataLoader(dataset, batch_sampler=sampler)``: each batch holds ``int(B·ratio_2d)``
+    windows of the 2D-only parts, then windows of the 3D parts, each part contributing in
+    proportion to its number of windows (VIBE concatenates its datasets the same way).
+    """
+    windows_2d = [WindowDataset(p.sequences, seqlen, p.stride, tail) for p in parts if not p.has_3d]
+    windows_3d = [WindowDataset(p.sequences, seqlen, p.stride, tail) for p in parts if p.has_3d]
+    part_2d = ConcatDataset(windows_2d) if windows_2d else None
+    part_3d = ConcatDataset(windows_3d) if windows_3d else None
+    sampler = MixedBatchSampler(
+        num_2d=len(part_2d) if part_2d is not None else 0,
+        num_3d=len(part_3d) if part_3d is not None else 0,
+        batch_size=batch_size,
+        ratio_2d=ratio_2d,
+        num_batches=num_batches,
+        seed=seed,
+    )
+    for p in parts:
+        log.info(
+            "Training windows: %s (%s) stride %d, %d sequences, %d frames",
+            p.name,
+            "3D" if p.has_3d else "2D",
+            p.stride,
+            len(p.sequences),
+            p.num_frames,
+        )
+    return MixedBatchSampler.dataset(part_2d, part_3d), sampler
+
+
+def video_split(cfg: DictConfig, split: str) -> dict[str, VideoDatasetPart]:
+    """The datasets of ``split`` for a composed root config, by ``cfg.video.name``.
+
+    ``synthetic`` films ``cfg.motion``'s corpus (generated once, cached under
+    ``cfg.paths.cache_dir``); ``vibe_db`` reads the databases under ``cfg.video.db_dir``. The
+    sources are imported here, on demand, because they import this module for the schema.
+    """
+    name = cfg.video.name
+    if name == "synthetic":
+        from meva.video.synthetic import synthetic_video
+
+        return synthetic_video(cfg).split(split)
+    if name == "vibe_db":
+        from meva.video.vibe_db import vibe_split
+
+        return vibe_split(cfg.video, split)
+    raise ValueError(f"video.name: expected 'synthetic' or 'vibe_db', got {name!r}")

@@ -1,0 +1,682 @@
+"""The simulated video benchmark: motion clips filmed by a simulated camera (``video=synthetic``).
+
+Each sequence films one motion clip (any corpus: ``motion=synthetic``, CMU BVH, AMASS) as a
+3DPW/H36M-style database would store it (see :mod:`meva.video.dataset` for the schema):
+
+1. the performer's shape ``betas`` (the clip's own, else drawn once per subject from a hash of
+   its name, so a subject keeps its body across clips and splits never share one);
+2. a camera (:mod:`meva.video.camera`): distance, height, heading, optional pan; ``follow``
+   cameras trail the subject like 3DPW's handheld phone, fixed ones stand like H36M's;
+3. the labels: camera-frame SMPL pose (root rotated into the OpenCV camera, +Y down), betas,
+   camera-frame ``trans``, SMPL-24 and common-14 joints from the body model evaluated in the camera
+   frame, perspective keypoints, a square box around them (``bbox_scale`` 1.2) and the
+   crop-normalised keypoints;
+4. the evidence a photograph would carry, corrupted as real footage is: per-frame Gaussian noise
+   on the pose and keypoint evidence (the cause of frame-wise jitter), **occlusion segments**
+   (runs of frames where one limb group's evidence is replaced by an unrelated occluder and its
+   2D label loses its confidence), and a per-sequence **appearance** code;
+5. features = :class:`~meva.video.backbone.FrozenBackbone` (evidence) + per-frame feature noise.
+
+``kind: 2d`` sequences keep only detector-like keypoints (label noise, confidences in
+[0.6, 1], occluded joints at 0) and the features — the InstaVariety/PennAction stand-ins.
+Flavours ``wild`` (follow camera, pan, strong noise and occlusion; the 3DPW stand-in) and
+``studio`` (fixed cameras, mild noise; the H36M stand-in) set cameras and corruption.
+
+Generation is deterministic: every random draw comes from ``numpy.random.default_rng`` seeded by
+(``seed``, split, dataset, sequence index). Each split is generated once into
+``<cache_dir>/video/synthetic-<key>/<split>/`` as ``.npy`` arrays over all frames (memory-mapped
+on load) plus ``index.json``; the key hashes the video, motion and body configs and
+:data:`FORMAT_VERSION`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import shutil
+import tempfile
+import zlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from meva.geometry.body import BodyModel
+from meva.geometry.rotations import aa_to_rot6d, quat_to_rotmat, rotmat_to_rot6d
+from meva.motion.clip import MotionClip
+from meva.motion.resample import resample_clip
+from meva.video.backbone import FrozenBackbone
+from meva.video.camera import (
+    CameraIntrinsics,
+    CameraPlacement,
+    bbox_from_keypoints,
+    camera_track,
+    normalize_to_crop,
+    project_points,
+    smpl_to_camera,
+)
+from meva.video.dataset import NUM_KEYPOINTS, VideoDatasetPart, VideoSequence
+
+__all__ = [
+    "FORMAT_VERSION",
+    "LIMB_GROUPS",
+    "SyntheticVideo",
+    "SyntheticVideoConfig",
+    "film_clip",
+]
+
+log = logging.getLogger(__name__)
+
+# Bump when the generated data changes for the same config (invalidates every cache entry).
+FORMAT_VERSION = 1
+
+# Occludable limb groups: (SMPL-24 joints whose rotation evidence is corrupted,
+# common-14 keypoints whose 2D evidence is corrupted and whose labels lose confidence).
+LIMB_GROUPS: Mapping[str, tuple[tuple[int, ...], tuple[int, ...]]] = {
+    "left_arm": ((16, 18, 20, 22), (10, 11)),
+    "right_arm": ((17, 19, 21, 23), (7, 6)),
+    "left_leg": ((1, 4, 7, 10), (4, 5)),
+    "right_leg": ((2, 5, 8, 11), (1, 0)),
+    "legs": ((1, 2, 4, 5, 7, 8, 10, 11), (0, 1, 4, 5)),
+}
+_DETECTOR_CONFIDENCE = (0.6, 1.0)
+_ARRAYS_3D = ("joints3d", "joints3d_smpl24", "pose", "betas", "trans")
+
+
+# ----------------------------------------------------------------------------------------------
+# Configuration
+
+
+def _pair(value: Sequence[float], name: str) -> tuple[float, float]:
+    lo, hi = (float(v) for v in value)
+    if lo > hi:
+        raise ValueError(f"{name}: expected [low, high] with low ≤ high, got {list(value)}")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class CameraRanges:
+    """Uniform ranges the camera of each sequence is drawn from (metres, degrees, deg/s)."""
+
+    distance: tuple[float, float]
+    height: tuple[float, float]
+    heading_deg: tuple[float, float]
+    pan_deg_per_s: tuple[float, float]
+    follow: bool
+    follow_seconds: float
+    focal_px: float
+    image_size: tuple[int, int]
+
+    def __post_init__(self) -> None:
+        for name in ("distance", "height", "heading_deg", "pan_deg_per_s"):
+            object.__setattr__(self, name, _pair(getattr(self, name), f"camera.{name}"))
+        if self.distance[0] <= 0:
+            raise ValueError(f"camera.distance: expected positive metres, got {self.distance}")
+        width, height = (int(v) for v in self.image_size)
+        object.__setattr__(self, "image_size", (width, height))
+        CameraIntrinsics(self.focal_px, width, height)  # validates
+
+
+@dataclass(frozen=True)
+class NoiseLevels:
+    """Per-frame Gaussian noise std: ``pose`` on the 6D pose evidence, ``keypoints`` on the
+    crop-normalised keypoint evidence, ``feature`` added to the features, ``detector`` on the
+    keypoint labels of 2D-only sequences."""
+
+    pose: float
+    keypoints: float
+    feature: float
+    detector: float
+
+    def __post_init__(self) -> None:
+        for name in ("pose", "keypoints", "feature", "detector"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"noise.{name}: expected a std ≥ 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class OcclusionSpec:
+    """Occlusion segments: the fraction of frames occluded per sequence is drawn from ``rate``,
+    each segment's length (frames) from ``segment_frames``; the corrupted evidence is
+    ``(1 − strength)·true + strength·occluder``."""
+
+    rate: tuple[float, float]
+    segment_frames: tuple[int, int]
+    strength: float
+
+    def __post_init__(self) -> None:
+        rate = _pair(self.rate, "occlusion.rate")
+        if not (rate[0] >= 0.0 and rate[1] < 1.0):
+            raise ValueError(f"occlusion.rate: expected fractions in [0, 1), got {list(rate)}")
+        lo, hi = (int(v) for v in self.segment_frames)
+        if not 1 <= lo <= hi:
+            raise ValueError(f"occlusion.segment_frames: expected 1 ≤ low ≤ high, got {[lo, hi]}")
+        if not 0.0 <= self.strength <= 1.0:
+            raise ValueError(f"occlusion.strength: expected a value in [0, 1], got {self.strength}")
+        object.__setattr__(self, "rate", rate)
+        object.__setattr__(self, "segment_frames", (lo, hi))
+
+
+@dataclass(frozen=True)
+class Flavour:
+    """How a family of videos is filmed and corrupted (``wild``, ``studio``, …)."""
+
+    camera: CameraRanges
+    noise: NoiseLevels
+    occlusion: OcclusionSpec
+    appearance_strength: float
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Flavour:
+        d = dict(d)
+        return cls(
+            camera=CameraRanges(**d.pop("camera")),
+            noise=NoiseLevels(**d.pop("noise")),
+            occlusion=OcclusionSpec(**d.pop("occlusion")),
+            **d,
+        )
+
+
+@dataclass(frozen=True)
+class SyntheticDatasetSpec:
+    """One simulated dataset of a split: ``sequences`` films of up to ``frames`` frames each.
+
+    ``kind`` is ``3d`` (full labels) or ``2d`` (keypoints only); ``stride`` cuts its training
+    windows; ``w_smpl``/``w_3d`` weight its SMPL and 3D losses (MEVA_REFERENCE §4.4).
+    """
+
+    flavour: str
+    kind: str
+    sequences: int
+    frames: int
+    stride: int
+    w_smpl: float
+    w_3d: float
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("2d", "3d"):
+            raise ValueError(f"kind: expected '2d' or '3d', got {self.kind!r}")
+        if self.sequences < 1 or self.frames < 1 or self.stride < 1:
+            raise ValueError(
+                f"sequences/frames/stride: expected positive integers, got "
+                f"{self.sequences}/{self.frames}/{self.stride}"
+            )
+        if self.kind == "2d" and (self.w_smpl or self.w_3d):
+            raise ValueError("a 2d dataset has no SMPL or 3D labels: set w_smpl and w_3d to 0")
+
+
+@dataclass(frozen=True)
+class BackboneSpec:
+    """The frozen backbone's size and seed (see :class:`~meva.video.backbone.FrozenBackbone`)."""
+
+    seed: int
+    hidden_dim: int
+    num_layers: int
+    appearance_dim: int
+    keypoint_weight: float
+
+
+@dataclass(frozen=True)
+class SyntheticVideoConfig:
+    """The whole ``video=synthetic`` config group (``conf/video/synthetic.yaml``)."""
+
+    seed: int
+    fps: float
+    feature_dim: int
+    betas_std: float
+    bbox_scale: float
+    seqlen: int
+    data_2d_ratio: float
+    tail_window: bool
+    backbone: BackboneSpec
+    flavours: Mapping[str, Flavour]
+    splits: Mapping[str, Mapping[str, SyntheticDatasetSpec]]
+
+    @classmethod
+    def from_cfg(cls, cfg: DictConfig | Mapping[str, Any]) -> SyntheticVideoConfig:
+        """Build from the config group; unknown or missing keys raise TypeError."""
+        d = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+        d = dict(d)
+        name = d.pop("name", "synthetic")
+        if name != "synthetic":
+            raise ValueError(f"video.name: expected 'synthetic', got {name!r}")
+        flavours = {k: Flavour.from_dict(v) for k, v in d.pop("flavours").items()}
+        splits = {
+            split: {ds: SyntheticDatasetSpec(**spec) for ds, spec in datasets.items()}
+            for split, datasets in d.pop("splits").items()
+        }
+        for split, datasets in splits.items():
+            for ds, spec in datasets.items():
+                if spec.flavour not in flavours:
+                    raise ValueError(
+                        f"video.splits.{split}.{ds}.flavour: {spec.flavour!r} is not one of "
+                        f"{sorted(flavours)}"
+                    )
+        return cls(
+            backbone=BackboneSpec(**d.pop("backbone")), flavours=flavours, splits=splits, **d
+        )
+
+    def make_backbone(self) -> FrozenBackbone:
+        """The frozen backbone every split of this config shares."""
+        b = self.backbone
+        return FrozenBackbone(
+            feature_dim=self.feature_dim,
+            num_keypoints=NUM_KEYPOINTS,
+            appearance_dim=b.appearance_dim,
+            hidden_dim=b.hidden_dim,
+            num_layers=b.num_layers,
+            keypoint_weight=b.keypoint_weight,
+            appearance_strength=1.0,
+            seed=b.seed,
+        )
+
+
+# ----------------------------------------------------------------------------------------------
+# Filming one clip
+
+
+def _stable_int(*parts: object) -> int:
+    """A seed from strings/ints that is stable across processes (unlike ``hash``)."""
+    return zlib.crc32("/".join(map(str, parts)).encode())
+
+
+def subject_betas(subject: str, seed: int, std: float) -> np.ndarray:
+    """The shape (10,) of a subject without one: N(0, std²), seeded by the subject's name."""
+    rng = np.random.default_rng([seed, _stable_int("betas", subject)])
+    return (std * rng.standard_normal(10)).astype(np.float32)
+
+
+def _random_rot6d(rng: np.random.Generator, count: int) -> np.ndarray:
+    """``count`` uniformly random rotations as 6D (count, 6)."""
+    quat = torch.from_numpy(rng.standard_normal((count, 4)))
+    return rotmat_to_rot6d(quat_to_rotmat(quat)).numpy()
+
+
+def _occlude(
+    rng: np.random.Generator,
+    spec: OcclusionSpec,
+    pose6d: np.ndarray,
+    keypoints: np.ndarray,
+) -> np.ndarray:
+    """Corrupt evidence in place over random segments; returns the occluded joints (T, 14)."""
+    T = pose6d.shape[0]
+    occluded = np.zeros((T, NUM_KEYPOINTS), dtype=bool)
+    target = rng.uniform(*spec.rate) * T
+    groups = list(LIMB_GROUPS.values())
+    for _ in range(1000):
+        if occluded.any(axis=1).sum() >= target:
+            break
+        length = min(int(rng.integers(spec.segment_frames[0], spec.segment_frames[1] + 1)), T)
+        start = int(rng.integers(0, T - length + 1))
+        rotations, joints = groups[int(rng.integers(len(groups)))]
+        frames = slice(start, start + length)
+        rows = np.asarray(rotations)
+        occluder = _random_rot6d(rng, rows.size)
+        block = pose6d[frames].reshape(length, 24, 6)
+        block[:, rows] = (1 - spec.strength) * block[:, rows] + spec.strength * occluder
+        pose6d[frames] = block.reshape(length, 144)
+        cols = np.asarray(joints)
+        point = rng.uniform(-0.5, 0.5, size=(cols.size, 2))
+        keypoints[frames, cols] = (1 - spec.strength) * keypoints[
+            frames, cols
+        ] + spec.strength * point
+        occluded[frames, cols] = True
+    return occluded
+
+
+def _placement(rng: np.random.Generator, cam: CameraRanges) -> CameraPlacement:
+    return CameraPlacement(
+        distance=rng.uniform(*cam.distance),
+        height=rng.uniform(*cam.height),
+        heading=np.deg2rad(rng.uniform(*cam.heading_deg)),
+        pan_rate=np.deg2rad(rng.uniform(*cam.pan_deg_per_s)),
+        follow=cam.follow,
+        follow_seconds=cam.follow_seconds,
+    )
+
+
+def film_clip(
+    clip: MotionClip,
+    start: int,
+    num_frames: int,
+    betas: np.ndarray,
+    flavour: Flavour,
+    kind: str,
+    body: BodyModel,
+    backbone: FrozenBackbone,
+    bbox_scale: float,
+    rng: np.random.Generator,
+) -> dict[str, np.ndarray]:
+    """Film frames [start, start + num_frames) of ``clip``; returns the per-frame arrays.
+
+    Keys: ``features`` (T, D), ``kp2d`` (T, 14, 3), ``bbox`` (T, 4), ``occluded`` (T, 14) and,
+    for ``kind == "3d"``, ``joints3d`` (T, 14, 3), ``joints3d_smpl24`` (T, 24, 3), ``pose``
+    (T, 72), ``betas`` (T, 10), ``trans`` (T, 3) — all camera frame, float32.
+    """
+    if not 0 <= start < start + num_frames <= clip.num_frames:
+        raise ValueError(
+            f"clip {clip.source}/{clip.name}: frames [{start}, {start + num_frames}) are outside "
+            f"its {clip.num_frames} frames"
+        )
+    T = num_frames
+    pose = clip.poses[start : start + T].astype(np.float64)
+    trans = clip.trans[start : start + T].astype(np.float64)
+    betas_t = torch.as_tensor(betas, dtype=torch.float32)
+    with torch.no_grad():
+        pelvis_world = (
+            body.joints(torch.from_numpy(pose).float(), betas_t, torch.from_numpy(trans).float())[
+                :, 0
+            ]
+            .double()
+            .numpy()
+        )
+        rest_pelvis = body.rest_joints(betas_t)[0].double().numpy()
+    cam = flavour.camera
+    intrinsics = CameraIntrinsics(cam.focal_px, *cam.image_size)
+    track = camera_track(_placement(rng, cam), pelvis_world, clip.fps, intrinsics)
+    root_cam, trans_cam = smpl_to_camera(
+        pose[:, 0], trans, rest_pelvis, track.rotation, track.translation
+    )
+    pose_cam = pose.copy()
+    pose_cam[:, 0] = root_cam
+    pose_t = torch.from_numpy(pose_cam).float()
+    trans_t = torch.from_numpy(trans_cam).float()
+    with torch.no_grad():
+        joints24 = body.joints(pose_t, betas_t, trans_t).double().numpy()
+        joints14 = body.common14(pose_t, betas_t, trans_t).double().numpy()
+    pixels = project_points(joints14, intrinsics)
+    bbox = bbox_from_keypoints(pixels, scale=bbox_scale)
+    kp_norm = normalize_to_crop(pixels, bbox)
+
+    noise = flavour.noise
+    pose_evidence = aa_to_rot6d(torch.from_numpy(pose_cam)).numpy().reshape(T, 144)
+    pose_evidence += noise.pose * rng.standard_normal(pose_evidence.shape)
+    kp_evidence = kp_norm + noise.keypoints * rng.standard_normal(kp_norm.shape)
+    occluded = _occlude(rng, flavour.occlusion, pose_evidence, kp_evidence)
+    appearance = flavour.appearance_strength * rng.standard_normal(backbone.appearance_dim)
+    features = backbone(pose_evidence, kp_evidence, appearance)
+    features += (noise.feature * rng.standard_normal(features.shape)).astype(np.float32)
+
+    if kind == "3d":
+        kp2d = np.concatenate([kp_norm, np.ones((T, NUM_KEYPOINTS, 1))], axis=2)
+    else:
+        detected = kp_norm + noise.detector * rng.standard_normal(kp_norm.shape)
+        confidence = rng.uniform(*_DETECTOR_CONFIDENCE, size=(T, NUM_KEYPOINTS, 1))
+        kp2d = np.concatenate([detected, np.where(occluded[..., None], 0.0, confidence)], axis=2)
+    out = {
+        "features": features.astype(np.float32),
+        "kp2d": kp2d.astype(np.float32),
+        "bbox": bbox.astype(np.float32),
+        "occluded": occluded,
+    }
+    if kind == "3d":
+        out.update(
+            joints3d=joints14.astype(np.float32),
+            joints3d_smpl24=joints24.astype(np.float32),
+            pose=pose_cam.reshape(T, 72).astype(np.float32),
+            betas=np.tile(np.asarray(betas, dtype=np.float32), (T, 1)),
+            trans=trans_cam.astype(np.float32),
+        )
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Splits, cache
+
+
+@dataclass(frozen=True)
+class _Planned:
+    """One sequence to film: which clip, which frames, with which seed."""
+
+    dataset: str
+    index: int
+    clip: int
+    start: int
+    frames: int
+
+
+def _canonical(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
+
+
+class SyntheticVideo:
+    """The simulated benchmark for one config: splits on demand, generated once and cached.
+
+    ``clips_for_split(split)`` supplies the motion clips of a split (e.g. ``load_corpus`` of the
+    motion config); ``motion_key`` and ``body_key`` describe them and the body for the cache key.
+    """
+
+    def __init__(
+        self,
+        config: SyntheticVideoConfig,
+        body: BodyModel,
+        clips_for_split: Callable[[str], list[MotionClip]],
+        cache_dir: str | Path,
+        motion_key: Mapping[str, Any],
+        body_key: Mapping[str, Any],
+    ) -> None:
+        self.config = config
+        self.body = body
+        self._clips_for_split = clips_for_split
+        self.cache_dir = Path(cache_dir)
+        self._motion_key = dict(motion_key)
+        self._body_key = dict(body_key)
+        self._backbone: FrozenBackbone | None = None
+
+    def cache_key(self, split: str) -> str:
+        """16 hex digits over the format version, the configs and the split."""
+        doc = {
+            "format": FORMAT_VERSION,
+            "video": dataclasses.asdict(self.config),
+            "motion": self._motion_key,
+            "body": self._body_key,
+            "split": split,
+        }
+        return hashlib.sha256(_canonical(doc).encode()).hexdigest()[:16]
+
+    def split_dir(self, split: str) -> Path:
+        """Where ``split`` is cached."""
+        return self.cache_dir / "video" / f"synthetic-{self.cache_key(split)}" / split
+
+    def split(self, split: str) -> dict[str, VideoDatasetPart]:
+        """The datasets of ``split`` (``train``, ``val``, ``test``), generating them if needed."""
+        if split not in self.config.splits:
+            raise ValueError(f"split: expected one of {sorted(self.config.splits)}, got {split!r}")
+        folder = self.split_dir(split)
+        if not (folder / "index.json").is_file():
+            self._generate(split, folder)
+        return self._load(split, folder)
+
+    # ------------------------------------------------------------------ generation
+
+    def _plan(self, split: str, clips: list[MotionClip]) -> list[_Planned]:
+        plan = []
+        for name, spec in self.config.splits[split].items():
+            rng = np.random.default_rng([self.config.seed, _stable_int("plan", split, name)])
+            order = rng.permutation(len(clips))
+            for i in range(spec.sequences):
+                c = int(order[i % len(clips)])
+                n = clips[c].num_frames
+                frames = min(spec.frames, n)
+                start = int(rng.integers(0, n - frames + 1))
+                plan.append(_Planned(name, i, c, start, frames))
+        return plan
+
+    def _clips(self, split: str) -> list[MotionClip]:
+        clips = self._clips_for_split(split)
+        if not clips:
+            raise ValueError(f"split {split!r}: the motion corpus returned no clips")
+        return [
+            c if np.isclose(c.fps, self.config.fps) else resample_clip(c, self.config.fps)
+            for c in clips
+        ]
+
+    def _generate(self, split: str, folder: Path) -> None:
+        cfg = self.config
+        clips = self._clips(split)
+        plan = self._plan(split, clips)
+        total = sum(p.frames for p in plan)
+        if self._backbone is None:
+            self._backbone = cfg.make_backbone()
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{split}-", dir=folder.parent))
+        shapes = {
+            "features": ((cfg.feature_dim,), np.float32),
+            "kp2d": ((NUM_KEYPOINTS, 3), np.float32),
+            "bbox": ((4,), np.float32),
+            "occluded": ((NUM_KEYPOINTS,), np.bool_),
+            "joints3d": ((NUM_KEYPOINTS, 3), np.float32),
+            "joints3d_smpl24": ((24, 3), np.float32),
+            "pose": ((72,), np.float32),
+            "betas": ((10,), np.float32),
+            "trans": ((3,), np.float32),
+        }
+        try:
+            arrays = {
+                k: np.lib.format.open_memmap(tmp / f"{k}.npy", "w+", dtype, (total, *shape))
+                for k, (shape, dtype) in shapes.items()
+            }
+            index, offset = [], 0
+            log.info(
+                "Filming split %r: %d sequences, %d frames <video.feature_dim=%d> into %s",
+                split,
+                len(plan),
+                total,
+                cfg.feature_dim,
+                folder,
+            )
+            for p in tqdm(plan, desc=f"video {split}", unit="seq", disable=None):
+                spec = cfg.splits[split][p.dataset]
+                clip = clips[p.clip]
+                betas = (
+                    clip.betas.astype(np.float32)
+                    if clip.betas is not None
+                    else subject_betas(clip.subject, cfg.seed, cfg.betas_std)
+                )
+                rng = np.random.default_rng(
+                    [cfg.seed, _stable_int("film", split, p.dataset), p.index]
+                )
+                filmed = film_clip(
+                    clip,
+                    p.start,
+                    p.frames,
+                    betas,
+                    cfg.flavours[spec.flavour],
+                    spec.kind,
+                    self.body,
+                    self._backbone,
+                    cfg.bbox_scale,
+                    rng,
+                )
+                stop = offset + p.frames
+                for k, v in filmed.items():
+                    arrays[k][offset:stop] = v
+                index.append(
+                    {
+                        "name": f"{p.index:04d}_{clip.subject}_{clip.name}",
+                        "dataset": p.dataset,
+                        "subject": clip.subject,
+                        "clip": clip.name,
+                        "start": offset,
+                        "stop": stop,
+                        "clip_start": p.start,
+                        "has_3d": spec.kind == "3d",
+                    }
+                )
+                offset = stop
+            for array in arrays.values():
+                array.flush()
+            del arrays
+            (tmp / "index.json").write_text(json.dumps({"sequences": index}, indent=1))
+            try:
+                os.rename(tmp, folder)
+            except OSError:
+                if not (folder / "index.json").is_file():
+                    raise
+                log.info("Split %r was generated concurrently; using %s", split, folder)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+
+    # ------------------------------------------------------------------ loading
+
+    def _load(self, split: str, folder: Path) -> dict[str, VideoDatasetPart]:
+        try:
+            index = json.loads((folder / "index.json").read_text())["sequences"]
+            arrays = {p.stem: np.load(p, mmap_mode="r") for p in folder.glob("*.npy")}
+        except (OSError, ValueError, KeyError) as err:
+            raise ValueError(
+                f"{folder}: unreadable video cache ({err}); delete the folder"
+            ) from err
+        missing = {"features", "kp2d", "bbox", "occluded", *_ARRAYS_3D} - set(arrays)
+        if missing:
+            raise ValueError(f"{folder}: video cache lacks {sorted(missing)}; delete the folder")
+        parts: dict[str, list[VideoSequence]] = {name: [] for name in self.config.splits[split]}
+        for entry in index:
+            a, b = entry["start"], entry["stop"]
+            spec = self.config.splits[split][entry["dataset"]]
+            labels = {k: (arrays[k][a:b] if entry["has_3d"] else None) for k in _ARRAYS_3D}
+            n = b - a
+            parts[entry["dataset"]].append(
+                VideoSequence(
+                    name=entry["name"],
+                    dataset=entry["dataset"],
+                    subject=entry["subject"],
+                    fps=self.config.fps,
+                    features=arrays["features"][a:b],
+                    kp2d=arrays["kp2d"][a:b],
+                    bbox=arrays["bbox"][a:b],
+                    occluded=arrays["occluded"][a:b],
+                    valid=np.ones(n, dtype=bool),
+                    w_smpl=np.full(n, spec.w_smpl, dtype=np.float32),
+                    w_3d=np.full(n, spec.w_3d, dtype=np.float32),
+                    **labels,
+                )
+            )
+        return {
+            name: VideoDatasetPart(
+                name=name, sequences=seqs, stride=self.config.splits[split][name].stride
+            )
+            for name, seqs in parts.items()
+        }
+
+
+def _body_from_cfg(body_cfg: DictConfig | Mapping[str, Any]) -> BodyModel:
+    """The body of ``conf/body/*.yaml``: ``builtin``, or an SMPL model file."""
+    source = body_cfg["source"]
+    if source == "builtin":
+        return BodyModel.builtin()
+    if source == "file":
+        return BodyModel.from_file(body_cfg["model_path"], body_cfg.get("h36m_regressor_path"))
+    raise ValueError(f"body.source: expected 'builtin' or 'file', got {source!r}")
+
+
+def synthetic_video(cfg: DictConfig) -> SyntheticVideo:
+    """The benchmark of a composed root config: ``cfg.video`` filmed from ``cfg.motion``'s
+    corpus with ``cfg.body``, cached under ``cfg.paths.cache_dir``."""
+    from meva.motion.corpus import load_corpus  # the motion layer's corpus loader
+
+    cache_dir = Path(cfg.paths.cache_dir)
+
+    def clips(split: str) -> list[MotionClip]:
+        return load_corpus(cfg.motion, split, cache_dir)
+
+    def plain(node: Any) -> Any:
+        return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+
+    return SyntheticVideo(
+        config=SyntheticVideoConfig.from_cfg(cfg.video),
+        body=_body_from_cfg(cfg.body),
+        clips_for_split=clips,
+        cache_dir=cache_dir,
+        motion_key=plain(cfg.motion),
+        body_key=plain(cfg.body),
+    )

@@ -2,3 +2,4 @@
 accelerator: cpu
 devices: 1
 precision: 32-true
+log_every_n_steps: 10

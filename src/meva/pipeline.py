@@ -23,6 +23,9 @@ def _stage_body(cfg: DictConfig) -> dict:
 
 _STAGES: dict[str, Callable[[DictConfig], dict]] = {
     "body": _stage_body,
+    "vae": lambda cfg: __import__(
+        "meva.training.vae_stage", fromlist=["run_configured_vae_stage"]
+    ).run_configured_vae_stage(cfg),
 }
 
 

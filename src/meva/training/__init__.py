@@ -1,0 +1,1 @@
+"""Training: LightningModules, losses and the stages that train and evaluate models."""

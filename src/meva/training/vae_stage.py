@@ -1,0 +1,245 @@
+"""The ``vae`` stage: corpus → augmentation → training → reconstruction metrics on held-out motion.
+
+:func:`run_vae_stage` reads ``cfg.motion`` (corpus), ``cfg.augment`` (FR/LR/RR/time reversal),
+``cfg.vae`` (model, loss, optimiser, schedule, training budget, evaluation), ``cfg.trainer``
+(Lightning Trainer flags), ``cfg.body`` and ``cfg.seed``, and writes into ``out_dir``:
+
+- ``last.ckpt`` and ``best.ckpt`` (lowest ``vae.train.monitor`` on the validation windows);
+- ``logs/`` (CSV) and ``tb/`` (TensorBoard);
+- ``metrics.json``: per held-out split, the VAE (best checkpoint), the static oracle and PCA
+  (:mod:`meva.training.vae_eval`), with the protocol;
+- ``metrics.md``: the same as a table, also logged.
+
+Bad input fails before training starts: a split with no clip as long as the window, NaN
+poses (refused by :class:`~meva.motion.clip.MotionClip` and again per batch), or a ``last.ckpt``
+from another architecture when resuming.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import lightning
+import numpy as np
+import torch
+from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
+from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
+from omegaconf import DictConfig, OmegaConf
+from torch.utils.data import DataLoader
+
+from meva.geometry.body import build_body_model
+from meva.motion.augment import AugmentConfig, augment_corpus
+from meva.motion.clip import MotionClip
+from meva.motion.corpus import load_corpus
+from meva.motion.windows import MotionWindows
+from meva.training.vae_eval import (
+    PCAReference,
+    evaluate_reconstruction,
+    format_table,
+    held_out_windows,
+)
+from meva.training.vae_module import VAELitModule, check_checkpoint_architecture
+
+log = logging.getLogger(__name__)
+
+__all__ = ["run_vae_stage"]
+
+
+def _plain(cfg: Any) -> Any:
+    return OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
+
+
+def _check_window_coverage(clips: Sequence[MotionClip], window: int, what: str) -> None:
+    if not clips:
+        raise ValueError(f"{what}: the corpus returned no clips")
+    longest = max(c.num_frames for c in clips)
+    if longest < window:
+        raise ValueError(
+            f"{what}: no clip is as long as the VAE window vae.model.window = {window} frames "
+            f"(the longest of {len(clips)} clips has {longest}); use longer clips or a "
+            "shorter window"
+        )
+
+
+def _normalization(
+    windows: MotionWindows, min_std: float
+) -> tuple[torch.Tensor, torch.Tensor]:  # fmt: skip
+    """Per-dimension mean and std (144,) over every frame of the training clips (std ≥ min_std)."""
+    frames = np.concatenate(windows.rot6d, axis=0).astype(np.float64)
+    mean, std = frames.mean(0), frames.std(0)
+    return torch.as_tensor(mean), torch.as_tensor(np.maximum(std, min_std))
+
+
+def _sample_windows(dataset: MotionWindows, count: int) -> torch.Tensor:
+    count = min(count, len(dataset))
+    return torch.stack([dataset[i]["rot6d"] for i in range(count)])
+
+
+def _trainer(cfg: DictConfig, out_dir: Path, train_cfg: dict) -> lightning.Trainer:
+    callbacks = [
+        ModelCheckpoint(dirpath=out_dir, filename="best", monitor=train_cfg["monitor"],
+                        mode="min", save_top_k=1, save_last=True, auto_insert_metric_name=False,
+                        enable_version_counter=False),
+        TQDMProgressBar(refresh_rate=max(1, int(train_cfg.get("progress_refresh", 10)))),
+    ]  # fmt: skip
+    loggers = [
+        CSVLogger(out_dir, name="logs", version=""),
+        TensorBoardLogger(out_dir, name="tb", version="", default_hp_metric=False),
+    ]
+    return lightning.Trainer(
+        **_plain(cfg.trainer),
+        max_epochs=train_cfg["max_epochs"],
+        max_steps=train_cfg["max_steps"],
+        check_val_every_n_epoch=train_cfg["check_val_every_n_epoch"],
+        reload_dataloaders_every_n_epochs=1,
+        callbacks=callbacks,
+        logger=loggers,
+        default_root_dir=out_dir,
+    )
+
+
+class _WindowData(lightning.LightningDataModule):
+    """Training windows (re-seeded every epoch) and fixed validation windows."""
+
+    def __init__(self, train: MotionWindows, val: torch.Tensor, batch_size: int, workers: int):
+        super().__init__()
+        self.train, self.val = train, val
+        self.batch_size, self.workers = batch_size, workers
+
+    def train_dataloader(self) -> DataLoader:
+        # Called every epoch (reload_dataloaders_every_n_epochs=1), also after a resume, so
+        # the epoch's windows depend only on (seed, epoch, index).
+        self.train.set_epoch(self.trainer.current_epoch if self.trainer else 0)
+        return DataLoader(self.train, batch_size=self.batch_size, shuffle=False,
+                          num_workers=self.workers, drop_last=False)  # fmt: skip
+
+    def val_dataloader(self) -> DataLoader:
+        items = [{"rot6d": w} for w in self.val.float()]
+        return DataLoader(items, batch_size=self.batch_size, shuffle=False)
+
+
+def _load_splits(cfg: DictConfig, eval_splits: Sequence[str]) -> dict[str, list[MotionClip]]:
+    cache = cfg.paths.get("cache_dir") if "paths" in cfg else None
+    motion = _plain(cfg.motion)
+    needed = ["train", *[s for s in eval_splits if s != "train"]]
+    if "val" not in needed:
+        needed.append("val")
+    return {split: load_corpus(motion, split, cache) for split in needed}
+
+
+def _evaluate(
+    module: VAELitModule, cfg: DictConfig, clips: dict[str, list[MotionClip]],
+    train_windows: MotionWindows, eval_cfg: dict,
+) -> dict[str, Any]:  # fmt: skip
+    model = module.vae.float()
+    window = model.window
+    body = build_body_model(**_plain(cfg.body))
+    held_out = [
+        held_out_windows(clips[s], window, s, seed=eval_cfg["root_seed"],
+                         root_mode=eval_cfg["root_mode"], max_windows=eval_cfg["max_windows"])
+        for s in eval_cfg["splits"]
+    ]  # fmt: skip
+    pca = None
+    if eval_cfg["pca_windows"]:
+        fit = _sample_windows(train_windows, int(eval_cfg["pca_windows"]))
+        pca = PCAReference(fit, model.latent_dim, seed=int(cfg.seed))
+        log.info("PCA reference: %d components on %d training windows, %.1f%% of the variance",
+                 model.latent_dim, fit.shape[0], 100 * pca.explained)  # fmt: skip
+    results = evaluate_reconstruction(model, body, held_out, pca)
+    return {
+        "protocol": {
+            "joint_set": "common14", "pelvis": "hips_midpoint", "window": window,
+            "windows": "non-overlapping whole windows from each clip's start",
+            "root": f"random per window ({eval_cfg['root_mode']}), seed {eval_cfg['root_seed']}",
+            "z": "mu", "fps": 30, "units": {"mpjpe": "mm", "pa_mpjpe": "mm",
+                                            "accel_error": "mm/frame^2", "accel": "mm/frame^2"},
+            "static_oracle": "per-joint chordal mean rotation of the window, held",
+            "pca": None if pca is None else {"dim": model.latent_dim, "explained": pca.explained},
+        },
+        "splits": results,
+    }  # fmt: skip
+
+
+def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any]:
+    """Train and evaluate the motion VAE ``cfg`` describes; returns the metrics (see module doc).
+
+    ``resume=True`` continues from ``out_dir/last.ckpt`` when it exists (after checking that it
+    is the same architecture); otherwise training starts from scratch.
+    """
+    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    vae = _plain(cfg.vae)
+    model_cfg, train_cfg, eval_cfg = vae["model"], vae["train"], vae["eval"]
+    window = int(model_cfg["window"])
+    lightning.seed_everything(int(cfg.seed), workers=True, verbose=False)
+    started = time.perf_counter()
+
+    last = out_dir / "last.ckpt"
+    if resume and last.is_file():
+        check_checkpoint_architecture(str(last), model_cfg)
+
+    clips = _load_splits(cfg, eval_cfg["splits"])
+    for split, split_clips in clips.items():
+        _check_window_coverage(split_clips, window, f"motion={cfg.motion.name} split {split}")
+    augment = AugmentConfig.from_cfg(cfg.augment)
+    train_clips = augment_corpus(clips["train"], augment, seed=int(cfg.seed))
+    _check_window_coverage(train_clips, window, f"augment={augment.name} training clips")
+    train_windows = MotionWindows(train_clips, window=window,
+                                  epoch_size=int(train_cfg["epoch_size"]), seed=int(cfg.seed),
+                                  time_reverse_prob=augment.time_reverse_prob)  # fmt: skip
+    val = held_out_windows(clips["val"], window, "val", seed=eval_cfg["root_seed"],
+                           root_mode=eval_cfg["root_mode"],
+                           max_windows=int(train_cfg["val_windows"]))  # fmt: skip
+
+    module = VAELitModule(model=model_cfg, lr=vae["optim"]["lr"],
+                          grad_clip_norm=vae["optim"]["grad_clip_norm"],
+                          schedule=vae["schedule"], loss=vae["loss"],
+                          window_curriculum=train_cfg["window_curriculum"])  # fmt: skip
+    if module.vae.normalize:
+        mean, std = _normalization(train_windows, float(train_cfg["normalize_min_std"]))
+        module.vae.set_normalization(mean, std)
+    data = _WindowData(train_windows, val.rot6d, int(train_cfg["batch_size"]),
+                       int(train_cfg["num_workers"]))  # fmt: skip
+    trainer = _trainer(cfg, out_dir, train_cfg)
+    ckpt_path = str(last) if resume and last.is_file() else None
+    log.info("VAE <vae=%s> on %d training clips (%d frames), window %d, %s",
+             vae["name"], len(train_clips), sum(c.num_frames for c in train_clips), window,
+             "resuming from last.ckpt" if ckpt_path else "from scratch")  # fmt: skip
+    data_seconds = time.perf_counter() - started
+    trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
+    train_seconds = time.perf_counter() - started - data_seconds
+
+    best = out_dir / "best.ckpt"
+    chosen = best if best.is_file() else last
+    if chosen.is_file():
+        state = torch.load(chosen, map_location="cpu", weights_only=True)["state_dict"]
+        module.load_state_dict(state)
+    metrics = _evaluate(module, cfg, clips, train_windows, eval_cfg)
+    metrics["checkpoint"] = chosen.name if chosen.is_file() else None
+    metrics["data_seconds"] = data_seconds
+    metrics["train_seconds"] = train_seconds
+    metrics["eval_seconds"] = time.perf_counter() - started - data_seconds - train_seconds
+    metrics["global_step"] = int(trainer.global_step)
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    table = format_table(metrics["splits"])
+    (out_dir / "metrics.md").write_text(table + "\n")
+    log.info("VAE reconstruction on held-out motion (%s):\n%s", out_dir, table)
+    first = metrics["splits"][eval_cfg["splits"][-1]]["vae"]
+    metrics["optimized_metric"] = first["mpjpe"]
+    return metrics
+
+
+def run_configured_vae_stage(cfg: DictConfig) -> dict[str, Any]:
+    """The pipeline's entry: :func:`run_vae_stage` in ``runs_dir/vae/<key>``, resuming unless
+    ``force`` (the key hashes the motion, augment, vae, body and seed config)."""
+    from meva.store.keys import select, stage_key
+
+    key = stage_key("vae", select(cfg, ["motion", "augment", "vae", "body", "seed"]), {})
+    return run_vae_stage(cfg, Path(cfg.paths.runs_dir) / "vae" / key, resume=not cfg.force)

@@ -174,7 +174,7 @@ class _RestrictedUnpickler(pickle.Unpickler):
     def _refuse(self, dotted: str, why: str = "not on the allow-list") -> UnsafePickleError:
         return UnsafePickleError(
             f"{self._source}: refusing to unpickle: it references the forbidden global "
-            f"{dotted!r} ({why}); only numpy/scipy.sparse arrays, plain builtins and explicitly "
+            f"'{dotted}' ({why}); only numpy/scipy.sparse arrays, plain builtins and explicitly "
             f"mapped classes are admitted"
         )
 
@@ -208,7 +208,10 @@ class _RestrictedUnpickler(pickle.Unpickler):
     def _reconstructor(self, cls: Any, base: Any, state: Any) -> Any:
         """copyreg._reconstructor, restricted to admitted classes on an ``object`` base."""
         if base is not object or not self._admitted_class(cls):
-            raise self._refuse(f"copyreg._reconstructor({cls!r}, {base!r})", "class not admitted")
+            raise self._refuse(
+                f"copyreg._reconstructor({cls!r}, {base!r})",
+                "only admitted classes, on an object base",
+            )
         return object.__new__(cls)
 
     def _newobj(self, cls: Any, *args: Any) -> Any:

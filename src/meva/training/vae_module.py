@@ -253,6 +253,15 @@ class VAELitModule(lightning.LightningModule):
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": interval}}
 
     # -- checkpoints ----------------------------------------------------------------------------
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        """Store torch's RNG (z samples and crops draw from it) so a resume continues exactly."""
+        checkpoint["torch_rng_state"] = torch.get_rng_state()
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        state = checkpoint.get("torch_rng_state")
+        if state is not None:
+            torch.set_rng_state(state)
+
     def architecture(self) -> dict[str, Any]:
         """The architecture part of the model config (what a checkpoint must match)."""
         return {k: self.hparams["model"][k] for k in ARCH_KEYS if k in self.hparams["model"]}

@@ -82,18 +82,21 @@ def _sample_windows(dataset: MotionWindows, count: int) -> torch.Tensor:
 
 
 def _trainer(cfg: DictConfig, out_dir: Path, train_cfg: dict) -> lightning.Trainer:
-    callbacks = [
+    trainer_cfg = _plain(cfg.trainer)
+    callbacks: list[lightning.Callback] = [
         ModelCheckpoint(dirpath=out_dir, filename="best", monitor=train_cfg["monitor"],
                         mode="min", save_top_k=1, save_last=True, auto_insert_metric_name=False,
                         enable_version_counter=False),
-        TQDMProgressBar(refresh_rate=max(1, int(train_cfg.get("progress_refresh", 10)))),
     ]  # fmt: skip
+    if trainer_cfg.get("enable_progress_bar", True):
+        refresh = max(1, int(train_cfg.get("progress_refresh", 10)))
+        callbacks.append(TQDMProgressBar(refresh_rate=refresh))
     loggers = [
         CSVLogger(out_dir, name="logs", version=""),
         TensorBoardLogger(out_dir, name="tb", version="", default_hp_metric=False),
     ]
     return lightning.Trainer(
-        **_plain(cfg.trainer),
+        **trainer_cfg,
         max_epochs=train_cfg["max_epochs"],
         max_steps=train_cfg["max_steps"],
         check_val_every_n_epoch=train_cfg["check_val_every_n_epoch"],

@@ -1,0 +1,115 @@
+"""The vae stage end to end at tiny sizes: training, checkpoints, resume, metrics, bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from meva.motion.clip import MotionClip
+from meva.training import vae_stage
+from meva.training.vae_module import check_checkpoint_architecture
+
+pytestmark = [
+    pytest.mark.filterwarnings("ignore:Checkpoint directory .* exists and is not empty"),
+    pytest.mark.filterwarnings("ignore:Experiment logs directory .* exists and is not empty"),
+]
+CONF = Path(__file__).resolve().parents[2] / "conf"
+TINY = [
+    "trainer=ci", "augment=none", "vae.model.window=12", "vae.model.latent_dim=4",
+    "vae.model.encoder_hidden=8", "vae.model.decoder_hidden=8", "vae.model.mlp_hidden=[16]",
+    "vae.model.init_mlp_hidden=[8]", "vae.train.batch_size=8", "vae.train.epoch_size=16",
+    "vae.train.max_epochs=2", "vae.train.check_val_every_n_epoch=1", "vae.train.val_windows=4",
+    "vae.eval.pca_windows=32", "vae.optim.lr=1e-3",
+]  # fmt: skip
+
+
+def _clip(frames: int, seed: int, nan: bool = False) -> MotionClip:
+    rng = np.random.default_rng(seed)
+    t = np.arange(frames)[:, None, None] / 30.0
+    amp, freq, phase = rng.uniform(0.1, 0.5, (3, 1, 24, 3))
+    poses = amp * np.sin(2 * np.pi * (0.5 + freq) * t + 6 * phase)
+    return MotionClip(poses=poses, trans=np.zeros((frames, 3)), fps=30.0, source="test",
+                      subject=f"s{seed}", name=f"c{seed}")  # fmt: skip
+
+
+def _cfg(tmp_path: Path, *overrides: str):
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        return compose("config", overrides=[*TINY, f"paths.root_dir={tmp_path}", *overrides])
+
+
+@pytest.fixture
+def corpus(monkeypatch: pytest.MonkeyPatch) -> dict[str, list[MotionClip]]:
+    clips = {"train": [_clip(40, i) for i in range(4)], "val": [_clip(30, 10)],
+             "test": [_clip(30, 11), _clip(24, 12)]}  # fmt: skip
+    monkeypatch.setattr(vae_stage, "load_corpus", lambda motion, split, cache: clips[split])
+    return clips
+
+
+def _weights(path: Path) -> dict[str, torch.Tensor]:
+    return torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
+
+
+def test_stage_trains_checkpoints_and_writes_metrics(tmp_path: Path, corpus) -> None:
+    out = tmp_path / "run"
+    metrics = vae_stage.run_vae_stage(_cfg(tmp_path), out, resume=True)
+    for name in ("last.ckpt", "best.ckpt", "metrics.json", "metrics.md", "logs/metrics.csv"):
+        assert (out / name).is_file(), name
+    assert any((out / "tb").iterdir())
+    stored = json.loads((out / "metrics.json").read_text())
+    assert stored["global_step"] == 4  # 2 epochs × ceil(16 / 8)
+    for split, windows in (("val", 2), ("test", 4)):
+        res = stored["splits"][split]
+        assert res["windows"] == windows
+        for method in ("vae", "static_oracle", "pca"):
+            assert res[method]["mpjpe"] > 0 and np.isfinite(res[method]["pa_mpjpe"])
+        assert res["static_oracle"]["accel"] < 1e-2 < res["ground_truth"]["accel"]
+    assert metrics["optimized_metric"] == stored["splits"]["test"]["vae"]["mpjpe"]
+    csv = (out / "logs/metrics.csv").read_text().splitlines()[0]
+    for column in ("train/loss", "train/kld", "train/lr", "val/mse", "train/grad_norm"):
+        assert column in csv
+
+
+def test_resume_continues_from_last(tmp_path: Path, corpus) -> None:
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    vae_stage.run_vae_stage(_cfg(tmp_path), straight, resume=False)
+    vae_stage.run_vae_stage(_cfg(tmp_path, "vae.train.max_epochs=1"), resumed, resume=False)
+    one_epoch = _weights(resumed / "last.ckpt")
+    metrics = vae_stage.run_vae_stage(_cfg(tmp_path), resumed, resume=True)
+    assert metrics["global_step"] == 4
+    a, b = _weights(straight / "last.ckpt"), _weights(resumed / "last.ckpt")
+    for key in a:
+        torch.testing.assert_close(a[key], b[key], msg=key)  # same as uninterrupted training
+    assert any(not torch.equal(one_epoch[k], b[k]) for k in b)  # and it did train further
+
+
+def test_checkpoint_from_the_other_architecture_is_refused(tmp_path: Path, corpus) -> None:
+    out = tmp_path / "run"
+    vae_stage.run_vae_stage(_cfg(tmp_path, "vae.train.max_epochs=1"), out, resume=False)
+    v1 = _cfg(tmp_path, "vae=vae_v1", *TINY)
+    with pytest.raises(ValueError, match="another VAE architecture: initial_frame"):
+        vae_stage.run_vae_stage(v1, out, resume=True)
+    with pytest.raises(ValueError, match="latent_dim: 4 in the checkpoint, 6 in the config"):
+        check_checkpoint_architecture(str(out / "last.ckpt"), {"latent_dim": 6})
+    (tmp_path / "junk.ckpt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="not a readable checkpoint"):
+        check_checkpoint_architecture(str(tmp_path / "junk.ckpt"), {})
+
+
+def test_corpus_without_a_window_long_clip_fails_early(tmp_path: Path, corpus) -> None:
+    corpus["train"][:] = [_clip(11, i) for i in range(3)]
+    with pytest.raises(ValueError, match=r"split train: no clip is as long as the VAE window"):
+        vae_stage.run_vae_stage(_cfg(tmp_path), tmp_path / "run", resume=False)
+    assert not (tmp_path / "run" / "last.ckpt").exists()
+
+
+def test_nan_poses_are_refused_when_the_clip_is_built() -> None:
+    poses = np.zeros((20, 24, 3))
+    poses[3, 4, 1] = np.nan
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        MotionClip(poses=poses, trans=np.zeros((20, 3)), fps=30.0, source="t", subject="s",
+                   name="bad")  # fmt: skip

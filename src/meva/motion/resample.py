@@ -12,9 +12,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import torch
+from scipy.spatial.transform import Rotation
 
-from meva.geometry.rotations import aa_to_quat, quat_slerp, quat_to_aa
 from meva.motion.clip import MotionClip
 
 __all__ = ["resample_clip", "resample_poses", "resample_times"]
@@ -44,16 +43,18 @@ def resample_poses(
     """Sample axis-angle ``poses`` (T, J, 3) and ``trans`` (T, 3) at fractional frame ``positions``.
 
     Rotations are slerped between the two neighbouring frames along the shortest arc (per
-    joint); translations are interpolated linearly. Runs in float64.
+    joint): ``R_lo · exp(f · log(R_lo⁻¹ R_hi))``; translations are interpolated linearly.
+    Runs in float64 with scipy's vectorised rotations (no thread pool, cheap on short clips).
     """
-    num_frames = poses.shape[0]
+    poses = np.asarray(poses, dtype=np.float64)
+    num_frames, num_joints = poses.shape[0], poses.shape[1]
     lo = np.clip(np.floor(positions).astype(np.int64), 0, num_frames - 1)
     hi = np.minimum(lo + 1, num_frames - 1)
     frac = positions - lo
-    poses = np.asarray(poses, dtype=np.float64)
-    q_lo, q_hi = aa_to_quat(torch.as_tensor(poses[lo])), aa_to_quat(torch.as_tensor(poses[hi]))
-    t = torch.as_tensor(frac).reshape(-1, *([1] * (poses.ndim - 2)))
-    out = quat_to_aa(quat_slerp(q_lo, q_hi, t.expand(q_lo.shape[:-1]))).numpy()
+    r_lo = Rotation.from_rotvec(poses[lo].reshape(-1, 3))
+    r_hi = Rotation.from_rotvec(poses[hi].reshape(-1, 3))
+    step = (r_lo.inv() * r_hi).as_rotvec() * np.repeat(frac, num_joints)[:, None]
+    out = (r_lo * Rotation.from_rotvec(step)).as_rotvec().reshape(len(positions), num_joints, 3)
     trans = np.asarray(trans, dtype=np.float64)
     out_trans = trans[lo] * (1.0 - frac)[:, None] + trans[hi] * frac[:, None]
     return out, out_trans

@@ -40,6 +40,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -55,6 +56,9 @@ from meva.motion.cache import ClipCache
 from meva.motion.clip import CANONICAL_FPS, NUM_JOINTS, MotionClip
 from meva.motion.resample import resample_clip
 
+if TYPE_CHECKING:
+    from meva.geometry.body import BodyModel
+
 log = logging.getLogger(__name__)
 
 __all__ = [
@@ -62,11 +66,13 @@ __all__ = [
     "CALIBRATION_MIN_SPEED",
     "CONVERTER_VERSION",
     "MAPPING_FILE_NAME",
+    "SMPL_MAP_NAMES",
     "Convention",
     "RetargetTarget",
     "builtin_target",
     "bvh_to_clip",
     "calibration_frames",
+    "cmu_subject",
     "detect_convention",
     "find_mapping_file",
     "load_conventions",
@@ -74,6 +80,7 @@ __all__ = [
     "rest_alignment",
     "retarget",
     "skeleton_height",
+    "target_from_body",
 ]
 
 CONVERTER_VERSION = "bvh-retarget-1"
@@ -437,6 +444,17 @@ class RetargetTarget:
         return hashlib.sha256(payload).hexdigest()[:16]
 
 
+def target_from_body(body: BodyModel, betas: np.ndarray | None = None) -> RetargetTarget:
+    """A body model (e.g. a user's SMPL file, :class:`meva.geometry.body.BodyModel`) as target."""
+    import torch
+
+    b = None if betas is None else torch.as_tensor(betas, dtype=body.J_template.dtype)
+    with torch.no_grad():
+        joints = body.rest_joints(b).double().numpy()
+        floor = float(body.rest_vertices(b)[..., 1].min())
+    return RetargetTarget(joints, floor)
+
+
 def builtin_target(betas: np.ndarray | None = None) -> RetargetTarget:
     """The built-in body (shape ``betas``, default the mean shape) as a retargeting target."""
     from meva.geometry.builtin_body import builtin_joints, builtin_vertices
@@ -515,7 +533,7 @@ def _joint_positions(glob: np.ndarray, pelvis: np.ndarray, rest: np.ndarray) -> 
     return pos
 
 
-def _subject_from_name(stem: str) -> str:
+def cmu_subject(stem: str) -> str:
     """CMU naming: the subject is the number before the first underscore (``02_01`` → ``2``)."""
     head = stem.split("_", 1)[0]
     return str(int(head)) if head.isdigit() else head
@@ -555,13 +573,13 @@ def bvh_to_clip(
         )
     content = path.read_bytes()
     target = builtin_target() if target is None else target
-    subject = _subject_from_name(path.stem) if subject is None else str(subject)
+    subject = cmu_subject(path.stem) if subject is None else str(subject)
     cache = None if cache_dir is None else ClipCache(cache_dir)
     settings = {
         "conventions": sorted(c.digest() for c in conventions.values()),
         "convention": convention,
         "target": target.digest(),
-        "fps": target_fps,
+        "fps": None if target_fps is None else float(target_fps),
         "skip": skip_frames,
         "subject": subject,
         "name": path.stem,

@@ -17,16 +17,19 @@ class Py2Pickler(pickle._Pickler):
     """Writes pickles as Python 2 did (protocol 2): every string as a py2 ``str`` (BINSTRING, raw
     bytes), numpy under its ``numpy.core`` name. Loading needs ``encoding="latin1"``, as 3DPW's."""
 
-    def save_bytes(self, obj: bytes) -> None:
-        n = len(obj)
-        if n < 256:
-            self.write(pickle.SHORT_BINSTRING + bytes([n]) + obj)
+    def _write_binstring(self, data: bytes) -> None:
+        if len(data) < 256:
+            self.write(pickle.SHORT_BINSTRING + bytes([len(data)]) + data)
         else:
-            self.write(pickle.BINSTRING + struct.pack("<i", n) + obj)
+            self.write(pickle.BINSTRING + struct.pack("<i", len(data)) + data)
+
+    def save_bytes(self, obj: bytes) -> None:
+        self._write_binstring(obj)
         self.memoize(obj)
 
     def save_str(self, obj: str) -> None:
-        self.save_bytes(obj.encode("latin1"))
+        self._write_binstring(obj.encode("latin1"))
+        self.memoize(obj)
 
     dispatch: ClassVar[dict] = dict(pickle._Pickler.dispatch)
     dispatch[bytes] = save_bytes

@@ -14,6 +14,8 @@ from meva.video.dataset import (
     VideoDatasetPart,
     VideoSequence,
     WindowDataset,
+    collate_windows,
+    mixed_training_loader,
     mixed_training_set,
     video_split,
 )
@@ -23,6 +25,8 @@ __all__ = [
     "VideoDatasetPart",
     "VideoSequence",
     "WindowDataset",
+    "collate_windows",
+    "mixed_training_loader",
     "mixed_training_set",
     "video_split",
 ]

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 from omegaconf import DictConfig
-from torch.utils.data import ConcatDataset, Dataset, Sampler
+from torch.utils.data import ConcatDataset, DataLoader, Dataset, Sampler
 
 __all__ = [
     "NUM_KEYPOINTS",
@@ -40,6 +40,8 @@ __all__ = [
     "VideoDatasetPart",
     "VideoSequence",
     "WindowDataset",
+    "collate_windows",
+    "mixed_training_loader",
     "mixed_training_set",
     "plan_training_windows",
     "video_split",
@@ -326,6 +328,18 @@ class MixedBatchSampler(Sampler[list[int]]):
             yield batch
 
 
+def collate_windows(items: Sequence[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
+    """Stack window items into a batch with one single-threaded copy per key.
+
+    Equivalent to ``default_collate`` for these dicts, but built with ``numpy.stack``: torch's
+    multi-threaded ``stack`` can take 100× longer on a loaded machine (measured: 350 ms against
+    4 ms for a 32 × 90 × 2048 batch on 2 busy cores).
+    """
+    if not items:
+        raise ValueError("items: expected at least one window item")
+    return {k: torch.from_numpy(np.stack([item[k].numpy() for item in items])) for k in items[0]}
+
+
 def mixed_training_set(
     parts: Sequence[VideoDatasetPart],
     seqlen: int,
@@ -337,7 +351,8 @@ def mixed_training_set(
 ) -> tuple[ConcatDataset, MixedBatchSampler]:
     """Training windows of every part (each at its own stride) and the sampler of mixed batches.
 
-    Use as ``DataLoader(dataset, batch_sampler=sampler)``: each batch holds ``int(B·ratio_2d)``
+    Use as ``DataLoader(dataset, batch_sampler=sampler, collate_fn=collate_windows)`` (or
+    :func:`mixed_training_loader`): each batch holds ``int(B·ratio_2d)``
     windows of the 2D-only parts, then windows of the 3D parts, each part contributing in
     proportion to its number of windows (VIBE concatenates its datasets the same way).
     """
@@ -382,3 +397,29 @@ def video_split(cfg: DictConfig, split: str) -> dict[str, VideoDatasetPart]:
 
         return vibe_split(cfg.video, split)
     raise ValueError(f"video.name: expected 'synthetic' or 'vibe_db', got {name!r}")
+
+
+def mixed_training_loader(
+    parts: Sequence[VideoDatasetPart],
+    seqlen: int,
+    batch_size: int,
+    ratio_2d: float,
+    num_batches: int,
+    seed: int,
+    tail: bool = True,
+    num_workers: int = 0,
+) -> DataLoader:
+    """A ``DataLoader`` of mixed 2D/3D batches (:func:`mixed_training_set`, numpy collate).
+
+    Call ``loader.batch_sampler.set_epoch(epoch)`` for a new draw order each epoch.
+    """
+    dataset, sampler = mixed_training_set(
+        parts, seqlen, batch_size, ratio_2d, num_batches, seed, tail
+    )
+    return DataLoader(
+        dataset,
+        batch_sampler=sampler,
+        collate_fn=collate_windows,
+        num_workers=num_workers,
+        persistent_workers=num_workers > 0,
+    )

@@ -8,7 +8,9 @@ level-by-level forward kinematics, no skinning), ``body.common14``, and the full
 written the plain way: 4×4 homogeneous transforms chained joint by joint (24 sequential steps),
 on the same rotation matrices. Calls alternate between ours and the reference so load from other
 processes hits both alike; the script prints best and median wall times, the median ratio, and
-the load average (other processes on a shared machine inflate wall times).
+the load average. ``body.joints`` is also timed on one intra-op thread: on a shared machine,
+other processes delay torch's second thread at every parallel operation, which can make the
+default two threads several times slower than one.
 """
 
 from __future__ import annotations
@@ -65,23 +67,31 @@ def main() -> None:
             raise RuntimeError("body.joints disagrees with the reference forward kinematics")
         for _ in range(2):  # warm-up
             body.joints(pose), reference_joints(body, pose)
-        ours, ref, c14 = [], [], []
+        ours, ref, c14, single = [], [], [], []
+        threads = torch.get_num_threads()
         for _ in range(args.repeats):
             ours.append(_seconds(body.joints, pose))
             ref.append(_seconds(reference_joints, body, pose))
             c14.append(_seconds(body.common14, pose))
+            torch.set_num_threads(1)  # this script's own setting, restored right after
+            single.append(_seconds(body.joints, pose))
+            torch.set_num_threads(threads)
         mesh_pose = pose[: args.mesh_frames]
         mesh = [_seconds(body, mesh_pose) for _ in range(3)]
     ratios = [r / o for o, r in zip(ours, ref, strict=True)]
     load = os.getloadavg()[0]
     log.info("torch %s, %d intra-op threads, %d CPUs, load average (1 min) %.2f",
              torch.__version__, torch.get_num_threads(), os.cpu_count(), load)  # fmt: skip
-    log.info("body.joints, %d frames: best %.3f s, median %.3f s (target < %.1f s: %s)",
-             args.frames, min(ours), statistics.median(ours), TARGET_SECONDS,
-             "met" if min(ours) < TARGET_SECONDS else "MISSED")  # fmt: skip
+    verdict = {True: "met", False: "MISSED"}
+    log.info("body.joints, %d frames: best %.3f s, median %.3f s (target < %.1f s: best %s, "
+             "median %s)", args.frames, min(ours), statistics.median(ours), TARGET_SECONDS,
+             verdict[min(ours) < TARGET_SECONDS],
+             verdict[statistics.median(ours) < TARGET_SECONDS])  # fmt: skip
     log.info("reference 4x4 chain, %d frames: best %.3f s, median %.3f s; speed-up (median of "
              "pairs) %.2fx", args.frames, min(ref), statistics.median(ref),
              statistics.median(ratios))  # fmt: skip
+    log.info("body.joints on 1 intra-op thread, %d frames: best %.3f s, median %.3f s",
+             args.frames, min(single), statistics.median(single))  # fmt: skip
     log.info("body.common14, %d frames: best %.3f s, median %.3f s",
              args.frames, min(c14), statistics.median(c14))  # fmt: skip
     log.info("body(pose) with %d vertices, %d frames: best %.3f s (%.0f frames/s)",

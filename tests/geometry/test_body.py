@@ -51,6 +51,8 @@ def test_builtin_sizes_and_properties(body32: BodyModel) -> None:
     assert body32.v_template.dtype == torch.float32
     assert not body32.has_posedirs and not body32.has_h36m_regressor
     assert dict(body32.named_buffers())["weights"].shape == (body32.num_vertices, 24)
+    assert body32.state_dict() == {}  # derived arrays stay out of checkpoints
+    assert BodyModel.builtin().double().faces.dtype == torch.long
 
 
 def test_builtin_is_deterministic() -> None:

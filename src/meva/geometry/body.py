@@ -111,7 +111,12 @@ def _head_top_vertex(arrays: BodyArrays) -> int:
 
 
 class BodyModel(nn.Module):
-    """SMPL-format LBS body model; its arrays are float32 buffers (see the module docstring)."""
+    """SMPL-format LBS body model (see the module docstring).
+
+    Its arrays are float32 buffers that follow ``.to()``/``.double()``, but are not persistent:
+    they are derived from the source (built-in design or model file), so a checkpoint of a
+    module that holds a body does not carry them.
+    """
 
     def __init__(self, arrays: BodyArrays) -> None:
         super().__init__()
@@ -124,7 +129,7 @@ class BodyModel(nn.Module):
             tensor = (
                 None if value is None else torch.as_tensor(np.ascontiguousarray(value), dtype=dtype)
             )
-            self.register_buffer(name, tensor)
+            self.register_buffer(name, tensor, persistent=False)
 
         shapedirs = arrays.shapedirs.reshape(V * 3, NUM_BETAS)
         j_shapedirs = np.einsum("jv,vcb->jcb", arrays.J_regressor, arrays.shapedirs)

@@ -91,31 +91,11 @@ FLOOR_PERCENTILE = 5.0
 
 # The joint names the mapping file uses, in SMPL order.
 SMPL_MAP_NAMES: tuple[str, ...] = (
-    "pelvis",
-    "left_hip",
-    "right_hip",
-    "spine1",
-    "left_knee",
-    "right_knee",
-    "spine2",
-    "left_ankle",
-    "right_ankle",
-    "spine3",
-    "left_foot",
-    "right_foot",
-    "neck",
-    "left_collar",
-    "right_collar",
-    "head",
-    "left_shoulder",
-    "right_shoulder",
-    "left_elbow",
-    "right_elbow",
-    "left_wrist",
-    "right_wrist",
-    "left_hand",
-    "right_hand",
-)
+    "pelvis", "left_hip", "right_hip", "spine1", "left_knee", "right_knee", "spine2",
+    "left_ankle", "right_ankle", "spine3", "left_foot", "right_foot", "neck", "left_collar",
+    "right_collar", "head", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
+    "left_wrist", "right_wrist", "left_hand", "right_hand",
+)  # fmt: skip
 
 # Branching joints aligned by two-vector frames: joint → ((primary from, primary to),
 # (secondary from, secondary to)), each end a tuple of SMPL joints whose mean is taken.
@@ -467,8 +447,7 @@ def calibration_frames(global_rot: np.ndarray, drivers: Sequence[int], fps: floa
     rel = global_rot[:, drivers]  # (T, K, 3, 3), mapped joints only
     if rel.shape[0] < 3:
         return 0
-    # Rotation of each joint from frame t to t+1, relative to its parent would also work; the
-    # global one is simpler and catches the root too.
+    # Each mapped joint's global rotation from frame t to t+1 (catches the root's turns too).
     step = np.einsum("tkba,tkbc->tkac", rel[:-1], rel[1:])
     cos = np.clip((np.trace(step, axis1=2, axis2=3) - 1.0) / 2.0, -1.0, 1.0)
     speed = np.degrees(np.arccos(cos)).max(axis=1) * fps  # (T-1,) degrees per second

@@ -54,10 +54,11 @@ COMMON14_SOURCES: tuple[int, ...] = tuple(
 
 
 class _Kinematics(NamedTuple):
-    """Intermediate FK results: posed joints (no transl), global rotations, rest joints, inputs."""
+    """Intermediate FK results: posed joints (no transl), per-level global rotations, rest joints
+    and the checked inputs."""
 
     joints: torch.Tensor
-    global_rot: torch.Tensor
+    rot_levels: list[torch.Tensor]
     rest: torch.Tensor
     betas: torch.Tensor | None
     transl: torch.Tensor | None
@@ -152,6 +153,11 @@ class BodyModel(nn.Module):
         self._levels = _tree_levels(self._parents)
         order = [j for joints, _, _ in self._levels for j in joints]
         self._level_order_is_identity = order == list(range(NUM_JOINTS))
+        self._level_position = {
+            j: (level, joints.index(j))
+            for level, (joints, _, _) in enumerate(self._levels)
+            for j in joints
+        }
         buffer("_inverse_order", np.argsort(order), torch.long)
         buffer("_identity", np.eye(3))
 
@@ -303,11 +309,13 @@ class BodyModel(nn.Module):
 
     def _forward_kinematics(
         self, rotmats: torch.Tensor, rest_joints: torch.Tensor, lead: torch.Size
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Global rotations (*lead, 24, 3, 3) and joint positions (*lead, 24, 3), level by level.
+    ) -> tuple[list[torch.Tensor], torch.Tensor]:
+        """Global rotations per tree level and joint positions (*lead, 24, 3).
 
         The joints of one tree depth are processed together (9 levels rather than 24 joints),
-        selected by slices where the tree allows, so the loop copies little.
+        selected by slices where the tree allows, so the loop copies little. The rotations stay
+        split by level (:meth:`_global_rotations` joins them) because the joints-only path
+        never needs them joined.
         """
         offsets = rest_joints - rest_joints[..., self._parent_index, :] * self._root_mask
         offsets = offsets.expand(*lead, NUM_JOINTS, 3)
@@ -321,11 +329,22 @@ class BodyModel(nn.Module):
             rot_levels.append(parent_rot @ rotmats[..., joints, :, :])
             local = (parent_rot @ offsets[..., joints, :].unsqueeze(-1)).squeeze(-1)
             pos_levels.append(parent_pos + local)
-        global_rot = torch.cat(rot_levels, dim=-3)
         positions = torch.cat(pos_levels, dim=-2)
+        if not self._level_order_is_identity:
+            positions = positions[..., self._inverse_order, :]
+        return rot_levels, positions
+
+    def _global_rotations(self, rot_levels: list[torch.Tensor]) -> torch.Tensor:
+        """All global rotations (*lead, 24, 3, 3) in joint order from the per-level ones."""
+        rotations = torch.cat(rot_levels, dim=-3)
         if self._level_order_is_identity:
-            return global_rot, positions
-        return global_rot[..., self._inverse_order, :, :], positions[..., self._inverse_order, :]
+            return rotations
+        return rotations[..., self._inverse_order, :, :]
+
+    def _global_rotation(self, rot_levels: list[torch.Tensor], joint: int) -> torch.Tensor:
+        """The global rotation (*lead, 3, 3) of one joint."""
+        level, position = self._level_position[joint]
+        return rot_levels[level][..., position, :, :]
 
     def _posed_joints(
         self, pose: torch.Tensor, betas: torch.Tensor | None, transl: torch.Tensor | None
@@ -333,8 +352,8 @@ class BodyModel(nn.Module):
         """Forward kinematics of checked inputs, without transl and without skinning."""
         rotmats, betas, transl, lead = self._inputs(pose, betas, transl)
         rest = self.rest_joints(betas)
-        global_rot, joints = self._forward_kinematics(rotmats, rest, lead)
-        return _Kinematics(joints, global_rot, rest, betas, transl)
+        rot_levels, joints = self._forward_kinematics(rotmats, rest, lead)
+        return _Kinematics(joints, rot_levels, rest, betas, transl)
 
     def forward(
         self,
@@ -349,7 +368,8 @@ class BodyModel(nn.Module):
         if self.posedirs is not None:
             feature = (rotmats[..., 1:, :, :] - self._identity).flatten(-3)
             v_shaped = v_shaped + (feature @ self.posedirs).unflatten(-1, (self.num_vertices, 3))
-        global_rot, joints = self._forward_kinematics(rotmats, rest, lead)
+        rot_levels, joints = self._forward_kinematics(rotmats, rest, lead)
+        global_rot = self._global_rotations(rot_levels)
         translation = joints - (global_rot @ rest.unsqueeze(-1)).squeeze(-1)
         transforms = torch.cat([global_rot.flatten(-2), translation], dim=-1)  # (..., 24, 12)
         blended = self.weights @ transforms  # (..., V, 12)
@@ -389,7 +409,7 @@ class BodyModel(nn.Module):
             return self.h36m17(pose, betas, transl)[..., list(H36M17_TO_COMMON14), :]
         kin = self._posed_joints(pose, betas, transl)
         local = self._rest_headtop(kin.betas) - kin.rest[..., HEAD_JOINT, :]
-        head_rot = kin.global_rot[..., HEAD_JOINT, :, :]
+        head_rot = self._global_rotation(kin.rot_levels, HEAD_JOINT)
         headtop = kin.joints[..., HEAD_JOINT, :] + (head_rot @ local.unsqueeze(-1)).squeeze(-1)
         extended = torch.cat([kin.joints, headtop.unsqueeze(-2)], dim=-2)
         out = extended[..., list(COMMON14_SOURCES), :]

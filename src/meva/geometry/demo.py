@@ -27,6 +27,7 @@ log = logging.getLogger(__name__)
 
 SKINNED_FRAMES = 256  # frames whose full mesh is skinned (the joints path covers all frames)
 CHUNK_FRAMES = 10_000  # frames posed per call, bounding memory for long runs
+WARMUP_FRAMES = 64  # posed once before timing, so the times exclude first-call set-up
 
 # Joint rotation ranges (degrees) about the rest-pose x (left), y (up), z (forward) axes, as
 # extrinsic x-then-y-then-z angles, for the centre and left joints. In the T-pose: negative x
@@ -83,6 +84,7 @@ def random_human_poses(frames: int, seed: int) -> torch.Tensor:
 def _timed_joints(body: BodyModel, poses: torch.Tensor) -> tuple[torch.Tensor, float, float]:
     """SMPL-24 and common-14 joints of all ``poses`` in chunks; their wall times in seconds."""
     chunks = list(torch.split(poses, CHUNK_FRAMES))
+    body.joints(chunks[0][:WARMUP_FRAMES]), body.common14(chunks[0][:WARMUP_FRAMES])  # warm-up
     joints, seconds, seconds14 = [], 0.0, 0.0
     for chunk in tqdm(chunks, desc="posing joints", disable=len(chunks) < 2):
         start = time.perf_counter()
@@ -116,6 +118,7 @@ def body_demo(cfg: DictConfig) -> dict:
         rest = body.rest_joints()
         joints, joints_s, common14_s = _timed_joints(body, poses)
         skinned = poses[:SKINNED_FRAMES]
+        body(skinned[:1])  # warm-up
         start = time.perf_counter()
         vertices = body(skinned).vertices
         vertices_s = time.perf_counter() - start

@@ -25,6 +25,7 @@ to their Python 3 modules; the default text encoding is latin-1, which reads Pyt
 
 from __future__ import annotations
 
+import builtins
 import collections
 import io
 import pickle
@@ -184,7 +185,7 @@ class _RestrictedUnpickler(pickle.Unpickler):
         if dotted in self._stand_ins:
             return self._stand_ins[dotted]
         if module == "builtins" and name in _SAFE_BUILTINS:
-            return getattr(__import__("builtins"), name)
+            return getattr(builtins, name)
         if dotted == "collections.OrderedDict":
             return collections.OrderedDict
         if dotted == "_codecs.encode":

@@ -80,10 +80,12 @@ def _centred(joints: torch.Tensor) -> torch.Tensor:
     return joints - joints[..., 2:4, :].mean(dim=-2, keepdim=True)
 
 
-def train(model: FrameRegressor, body: BodyModel, data: dict, seconds: float, seed: int) -> int:
+def train(
+    model: FrameRegressor, body: BodyModel, data: dict, seconds: float, seed: int, lr: float
+) -> int:
     """Adam on rotation-matrix MSE + pelvis-centred common-14 joint MSE; returns the step count."""
     gen = torch.Generator().manual_seed(seed)
-    optimiser = torch.optim.Adam(model.parameters(), lr=3e-4)
+    optimiser = torch.optim.Adam(model.parameters(), lr=lr)
     n = data["features"].shape[0]
     start, step = time.perf_counter(), 0
     while time.perf_counter() - start < seconds:
@@ -120,7 +122,7 @@ def evaluate(model: FrameRegressor, body: BodyModel, sequences: list[VideoSequen
         k: [] for k in ("mpjpe", "pa", "acc", "mpjpe_s", "pa_s", "acc_s", "occ")
     }
     for seq in sequences:
-        rot6d, betas = model(torch.from_numpy(np.ascontiguousarray(seq.features)))
+        rot6d, betas = model(torch.from_numpy(np.array(seq.features)))
         pred = body.common14(rot6d_to_rotmat(rot6d), betas).numpy()
         gt = seq.joints3d
         smooth = moving_average(pred, SMOOTH_FRAMES)
@@ -151,10 +153,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=90.0, help="training time budget")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. video.feature_dim=2048")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     torch.manual_seed(args.seed)
+    # One intra-op thread: on a shared 2-core machine torch's thread pool is ~6× slower.
+    torch.set_num_threads(args.threads)
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
         cfg = compose("config", overrides=[f"paths.root_dir={ROOT}", *args.overrides])
     body = BodyModel.builtin()
@@ -163,7 +169,7 @@ def main() -> int:
     data = _stack(sequences)
     model = FrameRegressor(data["features"].shape[1])
     t0 = time.perf_counter()
-    steps = train(model, body, data, args.seconds, args.seed)
+    steps = train(model, body, data, args.seconds, args.seed, args.lr)
     log.info(
         "trained %d steps on %d frames in %.0f s",
         steps,

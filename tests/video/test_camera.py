@@ -80,15 +80,21 @@ def test_follow_camera_keeps_distance_height_and_orbits_at_the_pan_rate():
     track = camera_track(placement, root, fps, INTRINSICS)
     centres = track.centres
     np.testing.assert_allclose(centres[:, 1], 1.5)
-    # The camera trails a lagging (exponentially smoothed) copy of the root by `distance`.
+    # The camera trails a lagging (exponentially smoothed) copy of the root, standing back
+    # by the subject's largest lead towards it.
     alpha = 1 - np.exp(-1 / (fps * placement.follow_seconds))
     target = root.copy()
     for i in range(1, T):
         target[i] = target[i - 1] + alpha * (root[i] - target[i - 1])
-    np.testing.assert_allclose(np.linalg.norm((centres - target)[:, [0, 2]], axis=1), 4.0)
+    heading = placement.heading + placement.pan_rate * np.arange(T) / fps
+    direction = np.stack([np.sin(heading), np.zeros(T), np.cos(heading)], axis=1)
+    lead = max(0.0, ((root - target) * direction).sum(axis=1).max())
+    assert lead > 0.1  # the walking subject does lead the smoothed target towards the camera
+    np.testing.assert_allclose(np.linalg.norm((centres - target)[:, [0, 2]], axis=1), 4.0 + lead)
+    root_cam = track.world_to_camera(root[:, None])[:, 0]
+    assert root_cam[:, 2].min() >= 4.0 - 1e-9
     target_cam = track.world_to_camera(target[:, None])[:, 0]
     np.testing.assert_allclose(target_cam[:, :2], 0.0, atol=1e-9)
-    heading = placement.heading + placement.pan_rate * np.arange(T) / fps
     # The optical axis's horizontal direction points from the camera back along −heading.
     forward = track.rotation[:, 2]
     np.testing.assert_allclose(np.arctan2(-forward[:, 0], -forward[:, 2]), heading, atol=1e-9)

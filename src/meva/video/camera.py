@@ -85,8 +85,11 @@ class CameraPlacement:
     ``heading`` (rad, about world +Y, 0 = camera on the +Z side of the target), ``pan_rate``
     (rad/s: the camera orbits the target at this rate). ``follow``: the target is the subject's
     root smoothed with time constant ``follow_seconds`` (a handheld camera walking with the
-    subject, as in 3DPW); otherwise the camera stands still and aims at the mean root, pushed
-    back by the trajectory's radius so the subject never reaches it (a studio camera).
+    subject, as in 3DPW), standing back by the subject's largest lead over the smoothed target
+    towards the camera; otherwise the camera stands still and aims at the mean root, pushed back
+    by the trajectory's radius (a studio camera). Either way the root stays at least
+    ``distance`` in front of the camera, and the margin is constant per sequence, so the camera
+    path stays smooth.
     """
 
     distance: float
@@ -194,16 +197,18 @@ def camera_track(
     if not fps > 0:
         raise ValueError(f"fps: expected a positive frame rate, got {fps}")
     T = root.shape[0]
+    heading = placement.heading + placement.pan_rate * np.arange(T) / fps
+    direction = np.stack([np.sin(heading), np.zeros(T), np.cos(heading)], axis=1)
     if placement.follow:
         target = _smooth_path(root, fps, placement.follow_seconds)
-        radius = 0.0
+        # The subject may run ahead of the lagging target towards the camera: stand back by the
+        # largest such lead, so the root never comes closer than `distance` along the view.
+        lead = np.einsum("ti,ti->t", root - target, direction)
+        margin = max(0.0, float(lead.max()))
     else:
         target = np.repeat(root.mean(axis=0, keepdims=True), T, axis=0)
-        radius = float(np.linalg.norm((root - target)[:, [0, 2]], axis=1).max())
-    heading = placement.heading + placement.pan_rate * np.arange(T) / fps
-    distance = placement.distance + radius
-    offset = np.stack([distance * np.sin(heading), np.zeros(T), distance * np.cos(heading)], axis=1)
-    position = target + offset
+        margin = float(np.linalg.norm((root - target)[:, [0, 2]], axis=1).max())
+    position = target + (placement.distance + margin) * direction
     position[:, 1] = placement.height
     R, t = look_at(position, target)
     return CameraTrack(rotation=R, translation=t, intrinsics=intrinsics)

@@ -76,7 +76,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 # Bump when the generated data changes for the same config (invalidates every cache entry).
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 # Occludable limb groups: (SMPL-24 joints whose rotation evidence is corrupted,
 # common-14 keypoints whose 2D evidence is corrupted and whose labels lose confidence).

@@ -1,0 +1,553 @@
+"""Procedural human motion: the default motion corpus (``motion=synthetic``).
+
+A clip is a sequence of action segments (walk, run, jump, turn, wave, squat, kick, sit-and-stand,
+reach, side-step, arm circles, idle; see :data:`ACTION_FAMILIES`) performed by one synthetic
+subject (:class:`~meva.motion.synthetic_style.SubjectStyle`: body shape, speeds, posture,
+handedness). Consecutive segments cross-fade over ``transition_seconds``: their joint angles,
+pelvis height and offset and their root commands are blended with C¹ weights, so poses and root
+velocities stay smooth. The root path is integrated from the blended speeds and turning rate;
+footsteps are planned on it (:mod:`~meva.motion.synthetic_steps`) so planted feet do not skate;
+the legs follow the feet by inverse kinematics; the pelvis is lowered where the legs cannot
+reach, and a final forward-kinematics pass puts the lowest planted sole point on y = 0.
+
+Output: :class:`~meva.motion.clip.MotionClip` at 30 fps in the canonical frame (+Y up, ground
+y = 0), source ``"synthetic"``, with the subject's betas. Everything is drawn from numpy
+generators seeded by (seed, split, subject, clip): the same seed gives identical arrays, and
+each split has its own subjects.
+"""
+
+from __future__ import annotations
+
+import logging
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from meva.geometry.body import BodyModel
+from meva.geometry.rotations import quat_slerp, quat_to_rotmat, rotmat_to_aa, rotmat_to_quat
+from meva.motion.clip import CANONICAL_FPS, MotionClip
+from meva.motion.synthetic_action import Action, ActionPose, Commands, SegmentContext, ramp
+from meva.motion.synthetic_anatomy import (
+    ANKLE,
+    HIP,
+    KNEE,
+    TOE,
+    PoseChannels,
+    ankle_rotation,
+    rot_y,
+)
+from meva.motion.synthetic_gestures import ArmCircles, Idle, Reach, Wave
+from meva.motion.synthetic_locomotion import Run, SideStep, Turn, Walk
+from meva.motion.synthetic_rig import BodyRig, reach_height, solve_leg
+from meva.motion.synthetic_steps import RootPath, StepPlanner, foot_trajectories
+from meva.motion.synthetic_style import SubjectStyle, sample_subject
+from meva.motion.synthetic_whole_body import Jump, Kick, SitStand, Squat
+
+log = logging.getLogger(__name__)
+
+ACTION_FAMILIES: dict[str, type[Action]] = {
+    cls.name: cls
+    for cls in (
+        Walk,
+        Run,
+        Jump,
+        Turn,
+        Wave,
+        Squat,
+        Kick,
+        SitStand,
+        Reach,
+        SideStep,
+        ArmCircles,
+        Idle,
+    )
+}
+DEFAULT_SUBJECTS = {"train": 24, "val": 4, "test": 4}
+SOFTMIN_METRES = 0.01  # temperature of the soft minimum between wanted and reachable height
+MAX_ACCELERATION = 2.5  # m/s², for starting and stopping
+PREROLL_SECONDS = 1.5  # a continuous first action runs this long before the first frame
+
+
+@dataclass(frozen=True)
+class AnnotatedClip:
+    """A generated clip with what the generator knows about it.
+
+    ``segments``: (action name, start s, end s) in order; ``contact`` (T, 2) whether the left
+    and right foot is planted; ``joints`` (T, 24, 3) world joint positions (the body model's
+    joints for the subject's betas and the clip's poses and translation).
+    """
+
+    clip: MotionClip
+    segments: tuple[tuple[str, float, float], ...]
+    contact: np.ndarray
+    joints: np.ndarray
+
+
+def _check_actions(actions: Sequence[str]) -> list[str]:
+    names = [actions] if isinstance(actions, str) else list(actions)
+    if not names:
+        raise ValueError("actions: expected at least one action family")
+    unknown = [a for a in names if a not in ACTION_FAMILIES]
+    if unknown:
+        raise ValueError(f"actions: unknown families {unknown}; known: {sorted(ACTION_FAMILIES)}")
+    return names
+
+
+def _blend_weights(intervals: Sequence[tuple[float, float]], times: np.ndarray) -> np.ndarray:
+    """(K, n) C¹ cross-fade weights summing to 1; segment k hands over to k + 1 during
+    ``intervals[k]`` (K − 1 ordered, non-overlapping (from, to) intervals)."""
+    K = len(intervals) + 1
+    w = np.ones((K, times.shape[0]))
+    for k, (a, b) in enumerate(intervals):
+        fade = ramp(times, a, b)
+        w[k] *= 1.0 - fade
+        w[k + 1] *= fade
+    return w
+
+
+def _cumulative(rate: np.ndarray, dt: float) -> np.ndarray:
+    """Trapezoidal running integral of ``rate`` (n, ...) from 0, sampled every ``dt``."""
+    out = np.zeros_like(rate)
+    out[1:] = np.cumsum(0.5 * (rate[1:] + rate[:-1]) * dt, axis=0)
+    return out
+
+
+def _softmin(values: np.ndarray, temperature: float) -> np.ndarray:
+    """Smooth minimum over the last axis (≤ the true minimum, within T·log k of it)."""
+    low = values.min(axis=-1, keepdims=True)
+    return low[..., 0] - temperature * np.log(np.exp(-(values - low) / temperature).sum(axis=-1))
+
+
+def _slerp_rotmats(r0: np.ndarray, r1: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """Per-frame slerp between rotation matrices (m, 3, 3) with ``weight`` (m,) in [0, 1]."""
+    q0 = rotmat_to_quat(torch.from_numpy(r0))
+    q1 = rotmat_to_quat(torch.from_numpy(r1))
+    out = quat_to_rotmat(quat_slerp(q0, q1, torch.from_numpy(weight)))
+    return out.numpy()
+
+
+class _Composer:
+    """Builds one clip from a schedule of (action, duration) for one subject."""
+
+    def __init__(
+        self,
+        schedule: Sequence[tuple[Action, float]],
+        style: SubjectStyle,
+        rig: BodyRig,
+        fps: float,
+        transition: float,
+    ) -> None:
+        durations = np.array([d for _, d in schedule], dtype=np.float64)
+        if np.any(durations < transition + 1.0 / fps):
+            raise ValueError(
+                f"durations: every segment must last longer than transition_seconds "
+                f"({transition} s), got {durations.round(3).tolist()}"
+            )
+        self.actions = [a for a, _ in schedule]
+        self.ends = np.cumsum(durations)
+        self.starts = self.ends - durations
+        n = round(self.ends[-1] * fps)
+        self.times = np.arange(n) / fps
+        self.dt = 1.0 / fps
+        self.style, self.rig, self.transition = style, rig, transition
+        half = 0.5 * transition
+        self.weights = _blend_weights([(e - half, e + half) for e in self.ends[:-1]], self.times)
+        self.frames = [np.flatnonzero(w > 0) for w in self.weights]
+
+    def context(
+        self, k: int, phase: np.ndarray, duty: np.ndarray, frames: np.ndarray | None = None
+    ) -> SegmentContext:
+        f = self.frames[k] if frames is None else frames
+        return SegmentContext(
+            start=float(self.starts[k]),
+            end=float(self.ends[k]),
+            times=self.times[f],
+            phase=phase[f],
+            clip_times=self.times,
+            clip_phase=phase,
+            clip_duty=duty,
+            transition=self.transition,
+            style=self.style,
+            rig=self.rig,
+        )
+
+    def _command_intervals(self, commands: list[Commands]) -> list[tuple[float, float]]:
+        """Hand-over intervals of the root commands.
+
+        Speed changes take at least ``|Δv| / MAX_ACCELERATION``. A moving segment (walk, run,
+        side-step) speeds up after its start and slows down before its end, inside itself,
+        so its own footsteps carry the body; between two standing actions the commands
+        cross-fade like the poses.
+        """
+        speeds = []
+        for k, cmd in enumerate(commands):
+            inside = (self.times >= self.starts[k]) & (self.times <= self.ends[k])
+            speeds.append(np.array([cmd.lateral[inside].mean(), cmd.forward[inside].mean()]))
+        durations = self.ends - self.starts
+        intervals = []
+        for k, e in enumerate(self.ends[:-1]):
+            a, b = self.actions[k].moves, self.actions[k + 1].moves
+            span = max(
+                self.transition, float(np.linalg.norm(speeds[k] - speeds[k + 1])) / MAX_ACCELERATION
+            )
+            if a and b:
+                span = min(span, 0.45 * min(durations[k], durations[k + 1]))
+                intervals.append((e - 0.5 * span, e + 0.5 * span))
+            elif a:
+                span = min(span, 0.45 * durations[k])
+                intervals.append((e - span, e))
+            elif b:
+                span = min(span, 0.45 * durations[k + 1])
+                intervals.append((e, e + span))
+            else:
+                intervals.append((e - 0.5 * self.transition, e + 0.5 * self.transition))
+        return intervals
+
+    def root_path(self, heading0: float, phase0: float) -> tuple[RootPath, np.ndarray, np.ndarray]:
+        """Integrate the blended commands: the root path, the gait phase (n,) and duty (n,)."""
+        n = self.times.shape[0]
+        everywhere, blank = np.arange(n), np.zeros(n)
+        commands = [
+            a.commands(self.context(k, blank, blank, everywhere))
+            for k, a in enumerate(self.actions)
+        ]
+        weights = _blend_weights(self._command_intervals(commands), self.times)
+        fwd, lat, yaw, cad, duty = (np.zeros(n) for _ in range(5))
+        for w, cmd in zip(weights, commands, strict=True):
+            fwd += w * cmd.forward
+            lat += w * cmd.lateral
+            yaw += w * cmd.yaw_rate
+            cad += w * cmd.cadence
+            duty += w * cmd.duty
+        heading = heading0 + _cumulative(yaw, self.dt)
+        phase = phase0 + _cumulative(cad, self.dt)
+        velocity = np.stack(
+            [
+                np.sin(heading) * fwd + np.cos(heading) * lat,
+                np.cos(heading) * fwd - np.sin(heading) * lat,
+            ],
+            axis=1,
+        )
+        xz = _cumulative(velocity, self.dt)
+        return RootPath(self.times, xz[:, 0], xz[:, 1], heading), phase, duty
+
+    def blended_pose(self, phase: np.ndarray, duty: np.ndarray) -> ActionPose:
+        """Blend every segment's pose with the cross-fade weights."""
+        n = self.times.shape[0]
+        channels = PoseChannels.zeros(n)
+        height, offset = np.zeros(n), np.zeros((n, 2))
+        leg_weight = np.zeros((n, 2))
+        legs = np.broadcast_to(np.eye(3), (n, 2, 4, 3, 3)).copy()
+        best = np.zeros((n, 2))
+        for k, action in enumerate(self.actions):
+            pose = action.pose(self.context(k, phase, duty))
+            f, w = self.frames[k], self.weights[k, self.frames[k]]
+            pose.channels.blend_into(channels, w, f)
+            height[f] += w * pose.pelvis_height
+            offset[f] += w[:, None] * pose.offset
+            lw = w[:, None] * pose.leg_weight
+            leg_weight[f] += lw
+            for side in (0, 1):
+                take = lw[:, side] > best[f, side]
+                legs[f[take], side] = pose.leg_rotations[take, side]
+                best[f[take], side] = lw[take, side]
+        return ActionPose(channels, height, offset, leg_weight, legs)
+
+    def compose(
+        self, heading0: float, phase0: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Local rotations (n, 24, 3, 3), pelvis positions (n, 3), foot contact (n, 2) and
+        the root path's heading (n,)."""
+        path, phase, duty = self.root_path(heading0, phase0)
+        planner = StepPlanner(self.rig, path, self.style.toe_out)
+        for k, action in enumerate(self.actions):
+            action.plan_steps(self.context(k, phase, duty), planner)
+        pose = self.blended_pose(phase, duty)
+        pelvis_rel, local = pose.channels.to_rotations()
+        root_rot = rot_y(path.heading) @ pelvis_rel
+        c, s = np.cos(path.heading), np.sin(path.heading)
+        pelvis_xz = np.stack(
+            [
+                path.x + c * pose.offset[:, 0] + s * pose.offset[:, 1],
+                path.z - s * pose.offset[:, 0] + c * pose.offset[:, 1],
+            ],
+            axis=1,
+        )
+        feet = foot_trajectories(self.rig, planner, self.times, pose.pelvis_height)
+        limits = [pose.pelvis_height]
+        for side in (0, 1):
+            reach = reach_height(self.rig, side, root_rot, pelvis_xz, feet.ankle[:, side])
+            limits.append(np.where(feet.contact[:, side], reach, np.inf))
+        height = _softmin(np.stack(limits, axis=-1), SOFTMIN_METRES)
+        pelvis = np.stack([pelvis_xz[:, 0], height, pelvis_xz[:, 1]], axis=1)
+        local[:, 0] = root_rot
+        for side in (0, 1):
+            hip, knee, ankle = solve_leg(
+                self.rig, side, root_rot, pelvis, feet.ankle[:, side], feet.rotation[:, side]
+            )
+            toe = ankle_rotation(feet.toe_flex[:, side])
+            w = pose.leg_weight[:, side]
+            ik = (hip, knee, ankle, toe)
+            for slot, joint in enumerate((HIP[side], KNEE[side], ANKLE[side], TOE[side])):
+                rot = ik[slot].copy()
+                f = np.flatnonzero(w > 1e-6)
+                if f.size:
+                    rot[f] = _slerp_rotmats(ik[slot][f], pose.leg_rotations[f, side, slot], w[f])
+                local[:, joint] = rot
+        return local, pelvis, feet.contact, path.heading
+
+    def ground(self, local: np.ndarray, pelvis: np.ndarray, contact: np.ndarray) -> np.ndarray:
+        """Vertical shift (n,) putting the lowest planted sole point on y = 0.
+
+        Frames with no foot planted (flight) take the shift interpolated from their neighbours.
+        """
+        glob, pos = self.rig.forward_kinematics(local, pelvis)
+        soles = self.rig.sole_points(glob, pos)[..., 1]  # (n, 2, 3) heights
+        planted = np.where(contact[:, :, None], soles, np.inf).reshape(len(soles), -1).min(axis=1)
+        on = np.isfinite(planted)
+        if not on.any():
+            return np.zeros(len(soles))
+        return np.interp(self.times, self.times[on], -planted[on])
+
+
+def _segments_of(composer: _Composer, shift: float) -> tuple[tuple[str, float, float], ...]:
+    return tuple(
+        (a.name, max(0.0, float(s) - shift), float(e) - shift)
+        for a, s, e in zip(composer.actions, composer.starts, composer.ends, strict=True)
+    )
+
+
+def _place(root: np.ndarray, pelvis: np.ndarray, turn: float) -> tuple[np.ndarray, np.ndarray]:
+    """Turn the whole motion by ``turn`` about +Y and move frame 0's pelvis over the origin."""
+    R = rot_y(np.array(turn))
+    xz = pelvis - np.array([pelvis[0, 0], 0.0, pelvis[0, 2]])
+    return R @ root, xz @ R.T
+
+
+def _synthesize(
+    schedule: Sequence[tuple[Action, float]],
+    style: SubjectStyle,
+    rig: BodyRig,
+    *,
+    fps: float,
+    transition: float,
+    heading0: float,
+    phase0: float,
+    name: str,
+    num_frames: int | None = None,
+) -> AnnotatedClip:
+    """Compose, ground and crop one clip; it starts facing ``heading0`` above the origin."""
+    preroll = PREROLL_SECONDS if schedule[0][0].continuous else 0.0
+    schedule = [(schedule[0][0], schedule[0][1] + preroll), *schedule[1:]]
+    composer = _Composer(schedule, style, rig, fps, transition)
+    local, pelvis, contact, heading = composer.compose(0.0, phase0)
+    pelvis[:, 1] += composer.ground(local, pelvis, contact)
+    first = round(preroll * fps)
+    last = local.shape[0] if num_frames is None else first + num_frames
+    local, pelvis, contact = local[first:last], pelvis[first:last], contact[first:last]
+    local[:, 0], pelvis = _place(local[:, 0], pelvis, heading0 - heading[first])
+    _, joints = rig.forward_kinematics(local, pelvis)
+    poses = rotmat_to_aa(torch.from_numpy(local)).numpy()
+    clip = MotionClip(
+        poses=poses,
+        trans=pelvis - rig.joints[0],
+        fps=fps,
+        source="synthetic",
+        subject=style.subject,
+        name=name,
+        betas=style.betas,
+    )
+    return AnnotatedClip(
+        clip=clip, segments=_segments_of(composer, preroll), contact=contact, joints=joints
+    )
+
+
+def _draw_schedule(
+    names: Sequence[str],
+    durations: Sequence[float] | None,
+    rng: np.random.Generator,
+    style: SubjectStyle,
+    transition: float,
+) -> list[tuple[Action, float]]:
+    if durations is not None and len(durations) != len(names):
+        raise ValueError(f"durations: expected one per action ({len(names)}), got {len(durations)}")
+    schedule = []
+    for i, name in enumerate(names):
+        want = None if durations is None else float(durations[i])
+        schedule.append(ACTION_FAMILIES[name].draw(rng, style, want, transition))
+    return schedule
+
+
+def generate_annotated_clip(
+    actions: Sequence[str],
+    durations: Sequence[float] | None = None,
+    *,
+    seed: int = 0,
+    style: SubjectStyle | None = None,
+    body: BodyModel | None = None,
+    initial_heading: float = 0.0,
+    transition_seconds: float = 0.5,
+    fps: float = CANONICAL_FPS,
+    name: str | None = None,
+) -> AnnotatedClip:
+    """Generate one clip performing ``actions`` in order, with the generator's annotations.
+
+    ``durations`` (seconds, one per action) default to each action's natural length (drawn);
+    ``style`` defaults to a subject drawn from ``seed``; ``body`` is the body model whose
+    skeleton and soles the motion is fitted to (default: :meth:`BodyModel.builtin`);
+    ``initial_heading`` (rad) is the facing direction at frame 0 (0 faces +Z). Raises
+    ValueError for an unknown action or a duration too short for it.
+    """
+    names = _check_actions(actions)
+    if not fps > 0:
+        raise ValueError(f"fps: expected a positive frame rate, got {fps}")
+    if transition_seconds < 0:
+        raise ValueError(f"transition_seconds: expected ≥ 0, got {transition_seconds}")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5EED]))
+    style = style or sample_subject(rng, f"syn-clip-{seed}")
+    rig = BodyRig.from_body(body or BodyModel.builtin(), style.betas)
+    schedule = _draw_schedule(names, durations, rng, style, transition_seconds)
+    return _synthesize(
+        schedule,
+        style,
+        rig,
+        fps=fps,
+        transition=transition_seconds,
+        heading0=initial_heading,
+        phase0=float(rng.uniform()),
+        name=name or "-".join(names),
+    )
+
+
+def generate_clip(
+    actions: Sequence[str],
+    durations: Sequence[float] | None = None,
+    *,
+    seed: int = 0,
+    style: SubjectStyle | None = None,
+    body: BodyModel | None = None,
+    initial_heading: float = 0.0,
+    transition_seconds: float = 0.5,
+    fps: float = CANONICAL_FPS,
+    name: str | None = None,
+) -> MotionClip:
+    """Generate one clip performing ``actions`` in order (see :func:`generate_annotated_clip`)."""
+    return generate_annotated_clip(
+        actions,
+        durations,
+        seed=seed,
+        style=style,
+        body=body,
+        initial_heading=initial_heading,
+        transition_seconds=transition_seconds,
+        fps=fps,
+        name=name,
+    ).clip
+
+
+def _split_code(split: str) -> int:
+    """A stable integer for a split name (so each split seeds its own subjects)."""
+    return zlib.crc32(split.encode("utf-8"))
+
+
+def subject_styles(split: str, seed: int, count: int) -> list[SubjectStyle]:
+    """The ``count`` subjects of ``split`` for ``seed`` (ids ``syn{seed}-{split}-{i:03d}``)."""
+    return [
+        sample_subject(
+            np.random.default_rng(np.random.SeedSequence([seed, _split_code(split), i])),
+            f"syn{seed}-{split}-{i:03d}",
+        )
+        for i in range(count)
+    ]
+
+
+def _corpus_schedule(
+    rng: np.random.Generator,
+    names: Sequence[str],
+    order: list[str],
+    style: SubjectStyle,
+    seconds: float,
+    transition: float,
+) -> list[tuple[Action, float]]:
+    """Segments until ``seconds`` are covered, families taken from the subject's running
+    ``order`` (a shuffled cycle, so every family appears equally often per subject)."""
+    schedule, total = [], 0.0
+    while total < seconds:
+        if not order:
+            order.extend(rng.permutation(list(names)).tolist())
+        name = order.pop(0)
+        if schedule and schedule[-1][0].name == name and len(names) > 1:
+            order.append(name)
+            continue
+        action, duration = ACTION_FAMILIES[name].draw(rng, style, None, transition)
+        schedule.append((action, duration))
+        total += duration
+    return schedule
+
+
+def synthetic_corpus(
+    split: str,
+    seed: int = 0,
+    subjects_per_split: dict[str, int] | None = None,
+    clips_per_subject: int = 4,
+    seconds: float = 10.0,
+    actions: Sequence[str] | None = None,
+    transition_seconds: float = 0.5,
+    body: BodyModel | None = None,
+) -> list[MotionClip]:
+    """The synthetic corpus of one split: ``clips_per_subject`` clips of ``seconds`` per subject.
+
+    ``subjects_per_split`` maps split names to subject counts (default
+    :data:`DEFAULT_SUBJECTS`: 24 train, 4 val, 4 test); subjects are seeded by (``seed``,
+    ``split``), so splits never share a subject. ``actions`` restricts the families (default:
+    all of :data:`ACTION_FAMILIES`). Clips start facing a random heading at the origin.
+    """
+    counts = dict(DEFAULT_SUBJECTS if subjects_per_split is None else subjects_per_split)
+    if split not in counts:
+        raise ValueError(f"split: expected one of {sorted(counts)}, got {split!r}")
+    if clips_per_subject < 1:
+        raise ValueError(f"clips_per_subject: expected ≥ 1, got {clips_per_subject}")
+    if not seconds > transition_seconds:
+        raise ValueError(f"seconds: expected > transition_seconds, got {seconds}")
+    names = _check_actions(list(ACTION_FAMILIES) if actions is None else actions)
+    body = body or BodyModel.builtin()
+    fps = CANONICAL_FPS
+    num_frames = round(seconds * fps)
+    clips = []
+    styles = subject_styles(split, seed, counts[split])
+    with tqdm(
+        total=len(styles) * clips_per_subject, desc=f"synthetic {split}", disable=None, leave=False
+    ) as bar:
+        for style in styles:
+            rig = BodyRig.from_body(body, style.betas)
+            rng = np.random.default_rng(
+                np.random.SeedSequence([seed, _split_code(split), int(style.subject[-3:]), 1])
+            )
+            order: list[str] = []
+            for c in range(clips_per_subject):
+                schedule = _corpus_schedule(rng, names, order, style, seconds, transition_seconds)
+                annotated = _synthesize(
+                    schedule,
+                    style,
+                    rig,
+                    fps=fps,
+                    transition=transition_seconds,
+                    heading0=float(rng.uniform(0, 2 * np.pi)),
+                    phase0=float(rng.uniform()),
+                    name=f"{style.subject}-c{c:02d}",
+                    num_frames=num_frames,
+                )
+                clips.append(annotated.clip)
+                bar.update()
+    log.info(
+        "Synthetic corpus <motion.split=%s>: %d clips of %.1f s from %d subjects",
+        split,
+        len(clips),
+        seconds,
+        len(styles),
+    )
+    return clips

@@ -47,7 +47,7 @@ _CANONICAL_TO_SPIN = (0, 3, 1, 4, 2, 5)
 
 
 def _check_last(x: torch.Tensor, size: tuple[int, ...], name: str) -> None:
-    """Raise a ValueError naming the argument unless ``x`` is a float tensor of trailing ``size``."""
+    """Raise an error naming ``name`` unless ``x`` is a float tensor ending in ``size``."""
     if not isinstance(x, torch.Tensor):
         raise TypeError(f"{name}: expected a torch.Tensor, got {type(x).__name__}")
     if tuple(x.shape[x.dim() - len(size) :]) != size or x.dim() < len(size):
@@ -66,9 +66,31 @@ def _xyzw_to_wxyz(q: torch.Tensor) -> torch.Tensor:
 
 
 def aa_to_rotmat(aa: torch.Tensor) -> torch.Tensor:
-    """Axis-angle (..., 3) → rotation matrix (..., 3, 3) (Rodrigues; Taylor branch near 0)."""
+    """Axis-angle (..., 3) → rotation matrix (..., 3, 3).
+
+    Rodrigues, R = I + a·K + b·K² with K = [aa]×, a = sin θ/θ, b = (1 − cos θ)/θ²;
+    both coefficients switch to their Taylor series for θ² < 1e-6 (exact to float64 rounding
+    there, and with finite gradients at θ = 0). Written out rather than via roma because the
+    body model's forward kinematics spends most of its time here.
+    """
     _check_last(aa, (3,), "aa")
-    return roma.rotvec_to_rotmat(aa)
+    theta2 = (aa * aa).sum(dim=-1, keepdim=True)
+    small = theta2 < 1e-6
+    safe2 = torch.where(small, torch.ones_like(theta2), theta2)
+    theta = safe2.sqrt()
+    a = torch.where(small, 1.0 - theta2 / 6.0, torch.sin(theta) / theta)
+    b = torch.where(small, 0.5 - theta2 / 24.0, (1.0 - torch.cos(theta)) / safe2)
+    # K² = aa·aaᵀ − θ²·I, so R = (1 − b·θ²)·I + a·K + b·aa·aaᵀ, written entry by entry.
+    ax, ay, az = (a * aa).unbind(dim=-1)
+    bx, by, bz = (b * aa).unbind(dim=-1)
+    x, y, z = aa.unbind(dim=-1)
+    c = (1.0 - b * theta2)[..., 0]
+    entries = [
+        c + bx * x, bx * y - az, bx * z + ay,
+        by * x + az, c + by * y, by * z - ax,
+        bz * x - ay, bz * y + ax, c + bz * z,
+    ]  # fmt: skip
+    return torch.stack(entries, dim=-1).unflatten(-1, (3, 3))
 
 
 def rotmat_to_quat(rotmat: torch.Tensor) -> torch.Tensor:
@@ -103,7 +125,7 @@ def rotmat_to_aa(rotmat: torch.Tensor) -> torch.Tensor:
 
 
 def rotmat_to_rot6d(rotmat: torch.Tensor) -> torch.Tensor:
-    """Rotation matrix (..., 3, 3) → 6D (..., 6) = first two columns, ``[R00,R10,R20,R01,R11,R21]``."""
+    """Rotation matrix (..., 3, 3) → 6D (..., 6): the first two columns, column layout."""
     _check_last(rotmat, (3, 3), "rotmat")
     return torch.cat([rotmat[..., :, 0], rotmat[..., :, 1]], dim=-1)
 

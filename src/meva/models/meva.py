@@ -1,0 +1,235 @@
+"""MEVA, the video model (MEVA_REFERENCE §3): STE → E_motion → VME (VAE decoder) → MRR.
+
+Per window of T ≤ W frames of features (N, T, D):
+
+1. **STE** (:class:`~meva.models.temporal.TemporalEncoder`: 2-layer bidirectional GRU, tanh,
+   linear, residual) turns the features into spatio-temporal features (N, T, D). With
+   ``use_ste=False`` (``+ablation=no_ste``) there is no STE: E_motion and MRR read the raw features.
+2. **E_motion** (the same encoder class: 2-layer bidirectional GRU, tanh, linear to the VAE's
+   latent size, mean over time) gives one motion code z (N, latent) per window, deterministically.
+3. **VME**: the VAE decoder turns z into the coarse motion (N, T, 144) (6D, column layout), the
+   first T of its autoregressive steps. VAErecV2 (``initial_frame="predicted"``) predicts its first
+   frame from z with its own (frozen) MLP; for VAErec (``"given"``) a small **trainable** MLP
+   (latent → ``init_mlp_hidden`` tanh → 144) supplies it, as the original's ``vae_init_mlp``.
+   The pretrained VAE is frozen (no gradient to any of its parameters, kept in eval mode);
+   ``pretrained_vae=False`` (``+ablation=no_pretrained_vae``) trains its decoder (and VAErecV2's
+   first-frame MLP) from scratch with the rest. The VAE's encoder is never used by MEVA, so it is
+   frozen in both cases.
+4. **MRR** (:class:`~meva.models.regressor.IterativeRegressor`, k = 3 iterations) refines the
+   VME pose per frame from [feature, pose, shape, camera], starting from the VME pose and the
+   mean shape and camera. With ``use_mrr=False`` (``+ablation=vme_only``) the regressor has no
+   pose head: the output pose *is* the VME pose, and shape and camera are still regressed.
+
+Outputs (:func:`~meva.models.projection.parameter_outputs`) per frame: ``cam`` (s, tx, ty),
+``pose_6d``, ``rotmat``, ``pose_aa``, ``shape``, ``joints3d`` (common-14), ``joints3d_smpl24``,
+``kp2d`` (crop-normalised, §3.8 camera), plus ``vme_pose_6d`` (the coarse VME motion) and
+``motion_z``. The mean shape and camera are buffers set from the training data
+(:meth:`MEVA.set_mean_parameters`): SPIN's mean-parameter file is not available here.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from meva.geometry.body import BodyModel
+from meva.models.projection import NUM_POSE_JOINTS, parameter_outputs
+from meva.models.regressor import IterativeRegressor
+from meva.models.temporal import TemporalEncoder
+from meva.models.vae import MotionVAE
+
+__all__ = ["MEVA", "build_meva", "check_window_features"]
+
+_POSE_DIM = NUM_POSE_JOINTS * 6
+_CAM_DIM = 3
+
+
+def check_window_features(features: object, feature_dim: int, max_frames: int | None) -> None:
+    """Raise a clear ValueError unless ``features`` is a finite (N, T, feature_dim) tensor with
+    1 ≤ T ≤ ``max_frames`` (``None``: no limit)."""
+    if not isinstance(features, torch.Tensor) or features.dim() != 3:
+        got = (
+            tuple(features.shape) if isinstance(features, torch.Tensor) else type(features).__name__
+        )
+        raise ValueError(f"features: expected a (N, T, {feature_dim}) tensor of windows, got {got}")
+    if features.shape[-1] != feature_dim:
+        raise ValueError(
+            f"features: the model was built for {feature_dim}-d features, got "
+            f"{features.shape[-1]}-d (shape {tuple(features.shape)}); use features of the "
+            "dataset the model was trained on (video.feature_dim)"
+        )
+    if features.shape[1] < 1:
+        raise ValueError(f"features: expected at least one frame, got {tuple(features.shape)}")
+    if max_frames is not None and features.shape[1] > max_frames:
+        raise ValueError(
+            f"features: a window of {features.shape[1]} frames is longer than the VAE's window "
+            f"W={max_frames} (its decoder produces W frames); use model.seqlen ≤ {max_frames} "
+            f"and windows of at most {max_frames} frames, or train a VAE with a longer window "
+            f"(python src/run.py stage=vae vae.model.window={features.shape[1]})"
+        )
+
+
+class MEVA(nn.Module):
+    """STE → E_motion → VME → MRR over windows of features; see the module docstring.
+
+    Build it with :func:`build_meva` from the ``model`` config. Args: ``ste`` (None without
+    STE), ``motion_encoder`` (output size = the VAE's latent size, mean pooling), ``vae``,
+    ``regressor`` (its ``refine_pose`` is ``use_mrr``), ``body``, ``pretrained_vae`` (freeze the
+    VAE), ``init_mlp_hidden`` (VAErec's trainable first-frame MLP; unused for VAErecV2) and
+    ``seqlen`` (the training window, ≤ the VAE's W).
+    """
+
+    def __init__(
+        self,
+        ste: TemporalEncoder | None,
+        motion_encoder: TemporalEncoder,
+        vae: MotionVAE,
+        regressor: IterativeRegressor,
+        body: BodyModel,
+        seqlen: int,
+        pretrained_vae: bool = True,
+        init_mlp_hidden: int = 256,
+    ) -> None:
+        super().__init__()
+        self.feature_dim = motion_encoder.input_dim if ste is None else ste.input_dim
+        step_dim = self.feature_dim if ste is None else ste.output_dim
+        if motion_encoder.input_dim != step_dim or regressor.feature_dim != step_dim:
+            raise ValueError(
+                f"E_motion and MRR read {'raw' if ste is None else 'STE'} features of size "
+                f"{step_dim}; got E_motion input {motion_encoder.input_dim}, MRR input "
+                f"{regressor.feature_dim}"
+            )
+        if motion_encoder.pooling != "mean" or motion_encoder.output_dim != vae.latent_dim:
+            raise ValueError(
+                f"E_motion must pool over time (pooling=mean) to the VAE's latent size "
+                f"{vae.latent_dim}; got pooling={motion_encoder.pooling!r}, output "
+                f"{motion_encoder.output_dim}"
+            )
+        if vae.pose_dim != _POSE_DIM or regressor.pose_dim != _POSE_DIM:
+            raise ValueError(f"the VAE and MRR must work on {_POSE_DIM}-d 6D poses")
+        if not isinstance(seqlen, int) or not 1 <= seqlen <= vae.window:
+            raise ValueError(
+                f"model.seqlen={seqlen!r} must be between 1 and the VAE's window W={vae.window} "
+                f"(the decoder produces W frames); set model.seqlen ≤ {vae.window} or train a "
+                f"VAE with vae.model.window ≥ {seqlen}"
+            )
+        self.ste = ste
+        self.motion_encoder = motion_encoder
+        self.vae = vae
+        self.regressor = regressor
+        self.body = body
+        self.seqlen = seqlen
+        self.pretrained_vae = bool(pretrained_vae)
+        self.use_mrr = regressor.refine_pose
+        if vae.initial_frame == "given":
+            self.init_mlp = nn.Sequential(
+                nn.Linear(vae.latent_dim, init_mlp_hidden), nn.Tanh(),
+                nn.Linear(init_mlp_hidden, vae.pose_dim),
+            )  # fmt: skip
+        else:
+            self.init_mlp = None
+        self._freeze_vae()
+        self.register_buffer("mean_shape", torch.zeros(body.num_betas))
+        self.register_buffer("mean_cam", torch.tensor([0.9, 0.0, 0.0]))
+
+    @property
+    def use_ste(self) -> bool:
+        """Whether the STE exists (False: E_motion and MRR read the raw features)."""
+        return self.ste is not None
+
+    def _freeze_vae(self) -> None:
+        """The encoder is unused by MEVA: always frozen. The rest only with ``pretrained_vae``."""
+        encoder = (self.vae.encoder_rnn, self.vae.encoder_mlp, self.vae.mu_head,
+                   self.vae.logvar_head)  # fmt: skip
+        for module in encoder:
+            module.requires_grad_(False)
+        if self.pretrained_vae:
+            self.vae.requires_grad_(False)
+            self.vae.eval()
+
+    def train(self, mode: bool = True) -> MEVA:
+        """As ``nn.Module.train``, but a pretrained (frozen) VAE always stays in eval mode."""
+        super().train(mode)
+        if self.pretrained_vae:
+            self.vae.eval()
+        return self
+
+    def set_mean_parameters(self, shape: torch.Tensor, cam: torch.Tensor) -> None:
+        """Set the regressor's initial shape (10,) and camera (3,) (the training data's means)."""
+        shape = torch.as_tensor(shape, dtype=self.mean_shape.dtype)
+        cam = torch.as_tensor(cam, dtype=self.mean_cam.dtype)
+        if shape.shape != self.mean_shape.shape or cam.shape != (_CAM_DIM,):
+            raise ValueError(
+                f"set_mean_parameters: expected shape {tuple(self.mean_shape.shape)} and cam (3,), "
+                f"got {tuple(shape.shape)} and {tuple(cam.shape)}"
+            )
+        if not (torch.isfinite(shape).all() and torch.isfinite(cam).all()) or cam[0] <= 0:
+            raise ValueError(
+                f"set_mean_parameters: values must be finite with scale > 0, got {cam}"
+            )
+        self.mean_shape.copy_(shape)
+        self.mean_cam.copy_(cam)
+
+    def motion_code(self, step_features: torch.Tensor) -> torch.Tensor:
+        """E_motion: (N, T, F) → z (N, latent)."""
+        return self.motion_encoder(step_features)
+
+    def decode_motion(self, z: torch.Tensor, frames: int) -> torch.Tensor:
+        """VME: z (N, latent) → the coarse motion (N, frames, 144), 6D."""
+        first = self.init_mlp(z) if self.init_mlp is not None else None
+        return self.vae.decode(z, steps=frames, first_frame=first)
+
+    def forward(
+        self, features: torch.Tensor, with_smpl24: bool = True, with_vertices: bool = False
+    ) -> dict[str, torch.Tensor]:
+        """Windows of features (N, T, D), T ≤ W → per-frame outputs (N, T, ·) (module docstring)."""
+        check_window_features(features, self.feature_dim, self.vae.window)
+        N, T, _ = features.shape
+        step = self.ste(features) if self.ste is not None else features
+        z = self.motion_code(step)
+        vme = self.decode_motion(z, T)
+        refined = self.regressor(
+            step.reshape(N * T, -1), vme.reshape(N * T, _POSE_DIM), self.mean_shape, self.mean_cam
+        )
+        out = parameter_outputs(
+            self.body,
+            refined.pose.reshape(N, T, _POSE_DIM),
+            refined.shape.reshape(N, T, -1),
+            refined.cam.reshape(N, T, _CAM_DIM),
+            with_smpl24=with_smpl24,
+            with_vertices=with_vertices,
+        )
+        out["vme_pose_6d"] = vme
+        out["motion_z"] = z
+        return out
+
+
+def build_meva(
+    feature_dim: int,
+    vae: MotionVAE,
+    body: BodyModel,
+    seqlen: int,
+    use_ste: bool,
+    use_mrr: bool,
+    pretrained_vae: bool,
+    encoder: dict,
+    motion_encoder: dict,
+    regressor: dict,
+    init_mlp_hidden: int = 256,
+) -> MEVA:
+    """MEVA from the ``model`` config's blocks: ``encoder`` (the STE's TemporalEncoder
+    arguments), ``motion_encoder`` (E_motion's), ``regressor`` (the IterativeRegressor's); the
+    sizes that follow from the data and the VAE (feature size, latent size) are filled in here.
+    An unknown key in a block raises a TypeError naming it."""
+    ste = (
+        TemporalEncoder(input_dim=feature_dim, output_dim=feature_dim, **encoder)
+        if use_ste
+        else None
+    )
+    step_dim = feature_dim if ste is None else ste.output_dim
+    e_motion = TemporalEncoder(input_dim=step_dim, output_dim=vae.latent_dim, **motion_encoder)
+    mrr = IterativeRegressor(feature_dim=step_dim, pose_dim=_POSE_DIM, refine_pose=use_mrr,
+                             **regressor)  # fmt: skip
+    return MEVA(ste=ste, motion_encoder=e_motion, vae=vae, regressor=mrr, body=body,
+                seqlen=seqlen, pretrained_vae=pretrained_vae,
+                init_mlp_hidden=init_mlp_hidden)  # fmt: skip

@@ -1,0 +1,338 @@
+"""Training the video model (MEVA, VIBE or an ablation) as a LightningModule, and sequence-level
+prediction, which validation and the ``eval`` stage share.
+
+:class:`VideoLitModule` (MEVA_REFERENCE §4.3):
+
+- training batches are VIBE's mixed batches (2D-only windows first, then 3D windows,
+  :func:`meva.video.dataset.mixed_training_set`), one forward pass, :class:`VideoLoss`;
+- Adam over every trainable parameter (a frozen VAE has none), lr ``lr``, weight decay
+  ``weight_decay``; ``ReduceLROnPlateau`` (min, ``lr_factor``, ``lr_patience``) stepped on the
+  **validation** PA-MPJPE after each validation; the trainer's checkpoint callback keeps the best
+  epoch by the same number — the test split is never looked at;
+- validation runs every validation sequence whole through :func:`predict_sequence` (all windows
+  batched, the configured protocol's windows and seams, no post-filter) and scores it with
+  :func:`meva.evaluation.evaluate`; logs ``val/{mpjpe,pa_mpjpe,accel_error,...}``;
+- with a motion discriminator (VIBE's, optional) training switches to manual optimisation: one
+  generator step on the losses plus ``w_motion_disc · E[(D(fake) − 1)²]``, then one
+  discriminator step on ``w_motion_disc · (E[(D(real) − 1)²] + E[D(fake)²])`` with its own Adam;
+  real motion comes from a second loader of mocap windows (batch key ``motion``);
+- torch's RNG state is stored in checkpoints (dropout), so a resumed run continues exactly.
+
+:func:`predict_sequence` runs a model over one whole sequence (N, D) with
+:func:`meva.evaluation.windows.run_windowed` and stitches 6D pose, shape and camera;
+:func:`sequence_outputs` then applies an optional rotation post-filter and the body model.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import lightning
+import numpy as np
+import torch
+from torch import nn
+from torch.utils.data import Dataset
+
+from meva.evaluation.filters import RotationFilter
+from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
+from meva.evaluation.windows import run_windowed
+from meva.geometry.body import BodyModel
+from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
+from meva.training.video_losses import VideoLoss
+from meva.video.dataset import VideoSequence
+
+__all__ = [
+    "SequenceDataset",
+    "VideoLitModule",
+    "predict_sequence",
+    "sequence_outputs",
+]
+
+log = logging.getLogger(__name__)
+
+_STITCHED = ("pose_6d", "shape", "cam")
+
+
+def predict_sequence(
+    model: nn.Module,
+    features: torch.Tensor,
+    window: int,
+    overlap: int,
+    seam: str,
+    chunk_size: int,
+) -> dict[str, torch.Tensor]:
+    """One sequence's features (N, D) → ``pose_6d`` (N, 144), ``shape`` (N, 10), ``cam`` (N, 3).
+
+    All windows of the sequence run as batches of at most ``chunk_size`` windows; the outputs are
+    stitched by the seam mode (``blend`` cross-fades the 6D pose, which is re-orthonormalised
+    downstream). Runs under ``torch.no_grad()``; the caller sets eval mode.
+    """
+    if not isinstance(features, torch.Tensor) or features.dim() != 2:
+        got = tuple(features.shape) if isinstance(features, torch.Tensor) else type(features)
+        raise ValueError(f"features: expected one sequence (N, D), got {got}")
+
+    def run(batch: torch.Tensor) -> dict[str, torch.Tensor]:
+        out = model(batch, with_smpl24=False)
+        return {k: out[k] for k in _STITCHED}
+
+    return run_windowed(run, features, window, overlap, seam, chunk_size)
+
+
+def sequence_outputs(
+    body: BodyModel,
+    predicted: Mapping[str, torch.Tensor],
+    post_filter: RotationFilter | None = None,
+    with_vertices: bool = False,
+) -> dict[str, torch.Tensor]:
+    """Stitched ``pose_6d``/``shape``/``cam`` of one sequence → ``rotmat`` (N, 24, 3, 3),
+    ``pose_aa`` (N, 24, 3), ``shape``, ``cam``, ``joints3d`` (N, 14, 3), ``joints3d_smpl24``
+    (N, 24, 3) and, with ``with_vertices``, ``vertices`` (N, V, 3), after the rotation
+    ``post_filter`` (applied over time to all 24 joints; None = no filter)."""
+    rotmat = rot6d_to_rotmat(predicted["pose_6d"].reshape(-1, 24, 6))
+    if post_filter is not None:
+        rotmat = post_filter(rotmat)
+    shape = predicted["shape"]
+    out = {
+        "rotmat": rotmat,
+        "pose_aa": rotmat_to_aa(rotmat),
+        "shape": shape,
+        "cam": predicted["cam"],
+        "joints3d": body.common14(rotmat, shape),
+        "joints3d_smpl24": body.joints(rotmat, shape),
+    }
+    if with_vertices:
+        out["vertices"] = body(rotmat, shape).vertices
+    return out
+
+
+class SequenceDataset(Dataset):
+    """Whole sequences for validation: item ``i`` is ``{"index", "features" (T, D),
+    "joints3d" (T, 14, 3), "valid" (T,)}``; use with ``DataLoader(batch_size=None)``."""
+
+    def __init__(self, sequences: Sequence[VideoSequence]) -> None:
+        missing = [s.name for s in sequences if s.joints3d is None]
+        if missing:
+            raise ValueError(
+                f"validation sequences need 3D joints; {len(missing)} have none (e.g. "
+                f"{missing[0]!r}): validate on a split of 3D datasets"
+            )
+        if not sequences:
+            raise ValueError("validation: the split has no sequences")
+        self.sequences = list(sequences)
+
+    def __len__(self) -> int:
+        return len(self.sequences)
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        seq = self.sequences[index]
+        return {
+            "index": index,
+            "features": torch.from_numpy(np.ascontiguousarray(seq.features, dtype=np.float32)),
+            "joints3d": torch.from_numpy(np.ascontiguousarray(seq.joints3d, dtype=np.float32)),
+            "valid": torch.from_numpy(np.ascontiguousarray(seq.valid, dtype=bool)),
+        }
+
+
+def _lsgan_real(scores: torch.Tensor) -> torch.Tensor:
+    return (scores - 1.0).pow(2).mean()
+
+
+def _lsgan_fake(scores: torch.Tensor) -> torch.Tensor:
+    return scores.pow(2).mean()
+
+
+class VideoLitModule(lightning.LightningModule):
+    """Trains a video model (MEVA / VIBE); see the module docstring.
+
+    Args: ``model`` (its ``forward(features, with_smpl24)`` returns the output dict; an optional
+    ``discriminator`` attribute enables adversarial training), ``loss``, the optimiser and
+    schedule settings, ``protocol`` (validation windows/seams; its post-filter is not applied),
+    ``eval_chunk_size`` (windows per validation batch), ``w_motion_disc`` and the
+    discriminator's ``disc_lr`` / ``disc_weight_decay``.
+    """
+
+    def __init__(
+        self,
+        model: nn.Module,
+        loss: VideoLoss,
+        protocol: Protocol,
+        lr: float = 5e-5,
+        weight_decay: float = 0.0,
+        lr_patience: int = 5,
+        lr_factor: float = 0.1,
+        grad_clip_norm: float | None = None,
+        eval_chunk_size: int = 32,
+        val_every_n_epochs: int = 1,
+        w_motion_disc: float = 0.5,
+        disc_lr: float = 1e-4,
+        disc_weight_decay: float = 1e-4,
+    ) -> None:
+        super().__init__()
+        if not lr > 0 or weight_decay < 0 or lr_patience < 0 or not 0 < lr_factor < 1:
+            raise ValueError(
+                "model.training: expected lr > 0, weight_decay ≥ 0, lr_patience ≥ 0 and "
+                f"0 < lr_factor < 1; got {lr}, {weight_decay}, {lr_patience}, {lr_factor}"
+            )
+        if grad_clip_norm is not None and not grad_clip_norm > 0:
+            raise ValueError(
+                f"model.training.grad_clip_norm: expected > 0 or null, got {grad_clip_norm}"
+            )
+        self.model = model
+        self.loss = loss
+        self.protocol = protocol
+        self.lr, self.weight_decay = float(lr), float(weight_decay)
+        self.lr_patience, self.lr_factor = int(lr_patience), float(lr_factor)
+        self.grad_clip_norm = None if grad_clip_norm is None else float(grad_clip_norm)
+        self.eval_chunk_size = int(eval_chunk_size)
+        self.val_every_n_epochs = int(val_every_n_epochs)
+        self.w_motion_disc = float(w_motion_disc)
+        self.disc_lr, self.disc_weight_decay = float(disc_lr), float(disc_weight_decay)
+        self.discriminator: nn.Module | None = getattr(model, "discriminator", None)
+        self.automatic_optimization = self.discriminator is None
+        self._val_sequences: list[EvalSequence] = []
+
+    # ------------------------------------------------------------------ parameters
+    def generator_parameters(self) -> list[nn.Parameter]:
+        """Every trainable parameter outside the discriminator (a frozen VAE contributes none)."""
+        disc = (
+            set()
+            if self.discriminator is None
+            else {id(p) for p in self.discriminator.parameters()}
+        )
+        return [p for p in self.model.parameters() if p.requires_grad and id(p) not in disc]
+
+    def configure_optimizers(self) -> Any:
+        params = self.generator_parameters()
+        if not params:
+            raise ValueError("the video model has no trainable parameter")
+        opt = torch.optim.Adam(params, lr=self.lr, weight_decay=self.weight_decay)
+        sched = torch.optim.lr_scheduler.ReduceLROnPlateau(
+            opt, mode="min", factor=self.lr_factor, patience=self.lr_patience
+        )
+        if self.discriminator is None:
+            scheduler = {"scheduler": sched, "monitor": "val/pa_mpjpe", "interval": "epoch",
+                         "frequency": self.val_every_n_epochs, "strict": True}  # fmt: skip
+            return {"optimizer": opt, "lr_scheduler": scheduler}
+        # Manual optimisation: the plateau schedule is stepped after each validation.
+        disc_opt = torch.optim.Adam(self.discriminator.parameters(), lr=self.disc_lr,
+                                    weight_decay=self.disc_weight_decay)  # fmt: skip
+        return [opt, disc_opt], [sched]
+
+    # ------------------------------------------------------------------ training
+    @staticmethod
+    def _check_batch(batch: Mapping[str, torch.Tensor]) -> None:
+        features = batch.get("features")
+        if not isinstance(features, torch.Tensor) or not torch.isfinite(features).all():
+            raise ValueError("batch['features']: missing, or contains NaN/inf values")
+
+    def _generator_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, dict]:
+        self._check_batch(batch)
+        pred = self.model(batch["features"], with_smpl24=False)
+        total, terms = self.loss(pred, batch)
+        terms = dict(terms)
+        if self.discriminator is not None:
+            fake = pred["pose_aa"][:, :, 1:].flatten(2)
+            adv = _lsgan_real(self.discriminator(fake))
+            total = total + self.w_motion_disc * adv
+            terms["adv_gen"] = adv.detach()
+            terms["_fake"] = fake.detach()
+        return total, terms
+
+    def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor | None:
+        video = batch.get("video", batch)
+        total, terms = self._generator_loss(video)
+        if not torch.isfinite(total):
+            raise FloatingPointError(
+                f"video training diverged at step {self.global_step}: loss {total.item()}; "
+                "lower model.training.lr"
+            )
+        fake = terms.pop("_fake", None)
+        if self.discriminator is not None:
+            self._manual_steps(total, fake, batch["motion"], terms)
+        logged = {f"train/{k}": v for k, v in terms.items()}
+        logged["train/loss"] = total.detach()
+        self.log_dict(logged, on_step=True, on_epoch=False, batch_size=video["features"].shape[0])
+        self.log("loss", total.detach(), prog_bar=True, on_step=True, logger=False)
+        return total if self.automatic_optimization else None
+
+    def _manual_steps(
+        self, total: torch.Tensor, fake: torch.Tensor, real: torch.Tensor, terms: dict
+    ) -> None:
+        """Generator step, then discriminator step (manual optimisation, VIBE's order)."""
+        opt_g, opt_d = self.optimizers()
+        opt_g.zero_grad()
+        self.manual_backward(total)
+        if self.grad_clip_norm is not None:
+            torch.nn.utils.clip_grad_norm_(self.generator_parameters(), self.grad_clip_norm)
+        opt_g.step()
+        d_real = _lsgan_real(self.discriminator(real))
+        d_fake = _lsgan_fake(self.discriminator(fake))
+        d_loss = self.w_motion_disc * (d_real + d_fake)
+        opt_d.zero_grad()
+        self.manual_backward(d_loss)
+        opt_d.step()
+        terms.update(disc_real=d_real.detach(), disc_fake=d_fake.detach())
+
+    def configure_gradient_clipping(
+        self,
+        optimizer: torch.optim.Optimizer,
+        gradient_clip_val: float | None = None,
+        gradient_clip_algorithm: str | None = None,
+    ) -> None:
+        """Clip the gradient norm to ``grad_clip_norm`` when set (part of the recipe)."""
+        if self.grad_clip_norm is not None:
+            norm = torch.nn.utils.clip_grad_norm_(self.generator_parameters(), self.grad_clip_norm)
+            self.log("train/grad_norm", norm.detach(), on_step=True, on_epoch=False)
+
+    def on_train_epoch_end(self) -> None:
+        self.log("train/lr", float(self.optimizers_list()[0].param_groups[0]["lr"]),
+                 on_epoch=True, on_step=False)  # fmt: skip
+
+    def optimizers_list(self) -> list[torch.optim.Optimizer]:
+        """The optimisers as a list (generator first)."""
+        opts = self.optimizers()
+        return list(opts) if isinstance(opts, list | tuple) else [opts]
+
+    # ------------------------------------------------------------------ validation
+    def on_validation_epoch_start(self) -> None:
+        self._val_sequences = []
+
+    def validation_step(self, batch: Mapping[str, Any], batch_idx: int) -> None:
+        p = self.protocol
+        predicted = predict_sequence(self.model, batch["features"], p.window, p.overlap, p.seam,
+                                     self.eval_chunk_size)  # fmt: skip
+        joints = sequence_outputs(self.model.body, predicted)["joints3d"]
+        self._val_sequences.append(
+            EvalSequence(
+                name=f"val{int(batch['index']):05d}",
+                pred_joints=joints,
+                gt_joints=batch["joints3d"],
+                valid=batch["valid"],
+            )
+        )
+
+    def on_validation_epoch_end(self) -> None:
+        if not self._val_sequences:
+            return
+        result = evaluate(self._val_sequences, self.protocol)
+        metrics = {f"val/{k}": float(v) for k, v in result.metrics.items()}
+        self.log_dict(metrics, on_epoch=True, prog_bar=False)
+        log.info("epoch %d validation: MPJPE %.1f, PA-MPJPE %.1f, ACC-ERR %.2f (%s)",
+                 self.current_epoch, metrics["val/mpjpe"], metrics["val/pa_mpjpe"],
+                 metrics["val/accel_error"], result.card)  # fmt: skip
+        if not self.automatic_optimization and not self.trainer.sanity_checking:
+            sched = self.lr_schedulers()
+            sched.step(metrics["val/pa_mpjpe"])
+        self._val_sequences = []
+
+    # ------------------------------------------------------------------ checkpoints
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        """Store torch's RNG (dropout draws from it) so a resumed run continues exactly."""
+        checkpoint["torch_rng_state"] = torch.get_rng_state()
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        state = checkpoint.get("torch_rng_state")
+        if state is not None:
+            torch.set_rng_state(state)

@@ -1,0 +1,655 @@
+"""The ``video`` and ``eval`` stages: train a video model (MEVA, VIBE, an ablation), then score it.
+
+:func:`run_video_stage` reads ``cfg.video`` (data), ``cfg.motion`` and ``cfg.body`` (what the
+simulated benchmark films, and the body the model poses), ``cfg.model`` (architecture, losses,
+training recipe), ``cfg.vae.model`` (the VAE MEVA builds on), ``cfg.trainer`` (Lightning flags)
+and ``cfg.seed``, and writes into ``out_dir``:
+
+- ``checkpoints/last.ckpt`` and ``checkpoints/best.ckpt`` (lowest validation PA-MPJPE: model
+  selection on the **validation** split only);
+- ``model.pt``: the selected weights with the configs needed to rebuild the model (what ``eval``
+  reads; loaded with ``weights_only=True``);
+- ``logs/`` (CSV) and ``tb/`` (TensorBoard); ``metrics.json`` (what the function returns).
+
+Validation uses the original trainer's scheme, independent of ``cfg.eval`` (so changing the
+evaluation protocol never retrains): non-overlapping windows of ``model.seqlen`` frames (the
+last one end-aligned), common-14 joints, hips-midpoint pelvis, valid mask on, no post-filter.
+
+The **mean shape and camera** that initialise the regressor (and VIBE's mean pose) come from the
+training split (:func:`training_mean_parameters`), since SPIN's ``smpl_mean_params.npz`` is not
+available: the mean of the SMPL-labelled frames' betas, the mean of per-frame least-squares
+weak-perspective cameras fitted to the labelled 2D keypoints, and per joint the chordal mean of
+the labelled rotations.
+
+:func:`run_eval_stage` rebuilds the model from ``model.pt`` and evaluates every test dataset
+(``cfg.video.splits.test``: ``wild`` and ``studio`` on the simulated benchmark) through the
+protocol ``cfg.eval`` (windows, seams, post-filter, valid mask): MPJPE, PA-MPJPE, ACC-ERR, …, PVE
+where the test set has SMPL labels, and MPJPE on frames with an occluded joint where the data
+marks occlusion.
+
+Bad input fails before any training: MEVA without a VAE artifact (``FileNotFoundError`` saying to
+run ``stage=vae``), a VAE checkpoint of another architecture, a window longer than the VAE's,
+features of different sizes across splits, or an evaluation window the model cannot run.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import lightning
+import numpy as np
+import roma
+import torch
+from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
+from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
+from omegaconf import DictConfig, OmegaConf
+from torch.utils.data import DataLoader
+
+from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
+from meva.geometry.body import BodyModel, build_body_model
+from meva.geometry.rotations import aa_to_rotmat, rot6d_to_aa, rotmat_to_rot6d
+from meva.models.meva import MEVA, build_meva
+from meva.models.vae import MotionVAE
+from meva.models.vibe import VIBE, build_vibe
+from meva.training.vae_module import check_checkpoint_architecture, checkpoint_hparams
+from meva.training.video_losses import VideoLoss
+from meva.training.video_module import (
+    SequenceDataset,
+    VideoLitModule,
+    predict_sequence,
+    sequence_outputs,
+)
+from meva.video.camera import fit_weak_perspective
+from meva.video.dataset import VideoDatasetPart, VideoSequence, mixed_training_loader, video_split
+
+__all__ = [
+    "MODEL_FILE",
+    "build_video_model",
+    "evaluate_sequences",
+    "load_pretrained_vae",
+    "load_video_model",
+    "run_eval_stage",
+    "run_video_stage",
+    "training_mean_parameters",
+]
+
+log = logging.getLogger(__name__)
+
+MODEL_FILE = "model.pt"
+_MODEL_FORMAT = "meva-video-model/1"
+_TRAINER_KEYS_OWNED = ("max_epochs", "max_steps", "callbacks", "logger", "default_root_dir",
+                       "check_val_every_n_epoch", "reload_dataloaders_every_n_epochs",
+                       "gradient_clip_val")  # fmt: skip
+_MEAN_CAMERA_FRAMES = 20000  # frames sampled (evenly) to fit the mean camera
+
+
+def _plain(cfg: Any) -> Any:
+    return OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
+
+
+# ----------------------------------------------------------------------------------------------
+# Building the model
+
+
+def load_pretrained_vae(
+    path: str | Path | None, vae_model_cfg: Mapping[str, Any]
+) -> tuple[MotionVAE, dict[str, Any]]:
+    """The VAE of a ``vae`` stage checkpoint (``best.ckpt``), checked against ``vae.model``, and
+    the constructor arguments it was built with."""
+    hint = (
+        "MEVA builds on a trained motion VAE: run `python src/run.py stage=vae` (with the same "
+        "vae/motion/augment config) first, or train the decoder from scratch with "
+        "+ablation=no_pretrained_vae"
+    )
+    if path is None:
+        raise FileNotFoundError(f"no VAE artifact was given to the video stage; {hint}")
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"VAE checkpoint {path} does not exist; {hint}")
+    hp = checkpoint_hparams(str(path), where="VAE checkpoint")
+    check_checkpoint_architecture(str(path), dict(vae_model_cfg))
+    built = dict(hp["model"])
+    if int(built.get("window", 90)) != int(vae_model_cfg["window"]):
+        raise ValueError(
+            f"VAE checkpoint {path} has window {built.get('window')}, the config asks for "
+            f"vae.model.window={vae_model_cfg['window']}; run `python src/run.py stage=vae` "
+            "with this config"
+        )
+    vae = MotionVAE(**built)
+    state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
+    vae_state = {k[len("vae.") :]: v for k, v in state.items() if k.startswith("vae.")}
+    if not vae_state:
+        raise ValueError(f"VAE checkpoint {path}: no 'vae.*' weights in its state_dict")
+    vae.load_state_dict(vae_state)
+    log.info("Loaded the pretrained VAE from %s (window %d, latent %d, %s first frame)",
+             path, vae.window, vae.latent_dim, vae.initial_frame)  # fmt: skip
+    return vae, built
+
+
+def build_video_model(
+    model_cfg: Mapping[str, Any], feature_dim: int, body: BodyModel, vae: MotionVAE | None
+) -> MEVA | VIBE:
+    """The network ``model_cfg`` (the resolved ``model`` config) describes, for ``feature_dim``
+    features; ``vae`` is MEVA's (pretrained or fresh) and must be None for VIBE."""
+    name = model_cfg["name"]
+    if name == "meva":
+        if vae is None:
+            raise ValueError("model=meva needs a VAE (pretrained or fresh); got None")
+        return build_meva(
+            feature_dim=feature_dim, vae=vae, body=body, seqlen=int(model_cfg["seqlen"]),
+            use_ste=bool(model_cfg["use_ste"]), use_mrr=bool(model_cfg["use_mrr"]),
+            pretrained_vae=bool(model_cfg["pretrained_vae"]), encoder=dict(model_cfg["encoder"]),
+            motion_encoder=dict(model_cfg["motion_encoder"]),
+            regressor=dict(model_cfg["regressor"]),
+            init_mlp_hidden=int(model_cfg["init_mlp_hidden"]),
+        )  # fmt: skip
+    if name == "vibe":
+        if vae is not None:
+            raise ValueError("model=vibe has no VAE; got one")
+        disc = model_cfg.get("discriminator")
+        return build_vibe(
+            feature_dim=feature_dim, body=body, seqlen=int(model_cfg["seqlen"]),
+            encoder=dict(model_cfg["encoder"]), regressor=dict(model_cfg["regressor"]),
+            discriminator=None if disc is None else dict(disc),
+        )  # fmt: skip
+    raise ValueError(f"model.name: expected 'meva' or 'vibe', got {name!r}")
+
+
+def _vae_for(
+    cfg: DictConfig, vae_checkpoint: str | Path | None
+) -> tuple[MotionVAE | None, dict[str, Any] | None]:
+    """MEVA's VAE (pretrained, or fresh with ``pretrained_vae=false``) and its constructor
+    arguments; (None, None) for VIBE."""
+    model = cfg.model
+    if model.name != "meva":
+        if vae_checkpoint is not None:
+            log.info("model=%s uses no VAE; the VAE artifact %s is not read", model.name,
+                     vae_checkpoint)  # fmt: skip
+        return None, None
+    vae_model = dict(_plain(cfg.vae.model))
+    if model.pretrained_vae:
+        return load_pretrained_vae(vae_checkpoint, vae_model)
+    log.info("Building the VAE from scratch <model.pretrained_vae=false>: its decoder trains "
+             "with the video model")  # fmt: skip
+    return MotionVAE(**vae_model), vae_model
+
+
+# ----------------------------------------------------------------------------------------------
+# Data
+
+
+def _sequences(parts: Mapping[str, VideoDatasetPart]) -> list[VideoSequence]:
+    return [s for p in parts.values() for s in p.sequences]
+
+
+def _feature_dim(splits: Mapping[str, Mapping[str, VideoDatasetPart]]) -> int:
+    dims = {(split, s.feature_dim) for split, parts in splits.items() for s in _sequences(parts)}
+    sizes = sorted({d for _, d in dims})
+    if not sizes:
+        raise ValueError("video: the splits have no sequences")
+    if len(sizes) > 1:
+        raise ValueError(f"video: feature sizes differ across splits/datasets: {sorted(dims)}")
+    return sizes[0]
+
+
+def _chordal_mean_rotation(rotmats: torch.Tensor) -> torch.Tensor:
+    """Per joint, the rotation closest (Frobenius) to the mean matrix: (F, J, 3, 3) → (J, 3, 3)."""
+    return roma.special_procrustes(rotmats.mean(dim=0))
+
+
+def training_mean_parameters(
+    parts: Mapping[str, VideoDatasetPart], body: BodyModel
+) -> dict[str, torch.Tensor]:
+    """Mean ``shape`` (10,), ``cam`` (3,) and ``pose_6d`` (144,) of the training split.
+
+    Uses the sequences with SMPL labels (pose and betas): the mean betas; per joint the chordal
+    mean rotation (camera-frame root); and the mean of per-frame weak-perspective cameras fitted
+    (least squares, confidence-weighted) to the labelled crop keypoints, with the model's joints —
+    the body posed by the label *without translation*, so the camera matches what the regressor
+    predicts. Raises when no training sequence has SMPL labels.
+    """
+    labelled = [s for s in _sequences(parts) if s.pose is not None and s.betas is not None]
+    if not labelled:
+        raise ValueError(
+            "the training split has no sequence with SMPL pose and betas labels, needed for the "
+            "mean shape/camera/pose that initialise the regressor (SPIN's mean-parameter file "
+            "is not used)"
+        )
+    pose = np.concatenate([np.asarray(s.pose) for s in labelled]).astype(np.float64)
+    betas = np.concatenate([np.asarray(s.betas) for s in labelled]).astype(np.float64)
+    kp2d = np.concatenate([np.asarray(s.kp2d) for s in labelled]).astype(np.float64)
+    rotmats = aa_to_rotmat(torch.from_numpy(pose.reshape(-1, 24, 3)))
+    mean_pose = rotmat_to_rot6d(_chordal_mean_rotation(rotmats)).reshape(-1).float()
+    step = max(1, pose.shape[0] // _MEAN_CAMERA_FRAMES)
+    pick = np.arange(0, pose.shape[0], step)
+    conf = kp2d[pick, :, 2]
+    keep = conf.sum(axis=1) > 0
+    if not keep.any():
+        raise ValueError("the SMPL-labelled training frames have no confident 2D keypoint")
+    pick, conf = pick[keep], conf[keep]
+    with torch.no_grad():
+        joints = body.common14(rotmats[pick].float(), torch.from_numpy(betas[pick]).float())
+    cams = fit_weak_perspective(joints.double().numpy(), kp2d[pick, :, :2], conf)
+    mean = {
+        "shape": torch.from_numpy(betas.mean(axis=0)).float(),
+        "cam": torch.from_numpy(cams.mean(axis=0)).float(),
+        "pose_6d": mean_pose,
+    }
+    log.info("Mean parameters from %d SMPL-labelled training frames: cam (s, tx, ty) = %s, "
+             "|mean betas| = %.3f", pose.shape[0], np.round(mean["cam"].numpy(), 4).tolist(),
+             float(mean["shape"].norm()))  # fmt: skip
+    return mean
+
+
+def _set_means(model: MEVA | VIBE, mean: Mapping[str, torch.Tensor]) -> None:
+    if isinstance(model, VIBE):
+        model.set_mean_parameters(mean["shape"], mean["cam"], mean["pose_6d"])
+    else:
+        model.set_mean_parameters(mean["shape"], mean["cam"])
+
+
+def _vae_normalization(
+    vae: MotionVAE, parts: Mapping[str, VideoDatasetPart], min_std: float
+) -> None:
+    """A fresh VAE with ``normalize`` gets its statistics from the training split's SMPL poses."""
+    poses = [np.asarray(s.pose) for s in _sequences(parts) if s.pose is not None]
+    if not poses:
+        raise ValueError(
+            "vae.model.normalize=true with a fresh VAE needs SMPL-labelled training frames"
+        )
+    aa = torch.from_numpy(np.concatenate(poses).astype(np.float64).reshape(-1, 24, 3))
+    rot6d = rotmat_to_rot6d(aa_to_rotmat(aa)).reshape(aa.shape[0], -1)
+    std = rot6d.std(dim=0).clamp_min(min_std)
+    vae.set_normalization(rot6d.mean(dim=0).float(), std.float())
+
+
+class _MotionWindowCollate:
+    """Real mocap windows → (B, W, 69) axis-angle of joints 1–23 (the discriminator's input)."""
+
+    def __call__(self, items: Sequence[dict[str, Any]]) -> torch.Tensor:
+        rot6d = torch.stack([item["rot6d"] for item in items])
+        aa = rot6d_to_aa(rot6d.reshape(*rot6d.shape[:2], 24, 6))
+        return aa[:, :, 1:].flatten(2).float()
+
+
+class _VideoData(lightning.LightningDataModule):
+    """Mixed 2D/3D training batches (re-drawn every epoch), whole validation sequences, and, with
+    a discriminator, real motion windows."""
+
+    def __init__(
+        self, train: Mapping[str, VideoDatasetPart], val: Sequence[VideoSequence], seqlen: int,
+        batch_size: int, ratio_2d: float, iters: int, seed: int, tail: bool, workers: int,
+        motion: Any | None,
+    ) -> None:  # fmt: skip
+        super().__init__()
+        self.train_parts, self.val = list(train.values()), SequenceDataset(val)
+        self.seqlen, self.batch_size, self.ratio_2d = seqlen, batch_size, ratio_2d
+        self.iters, self.seed, self.tail, self.workers = iters, seed, tail, workers
+        self.motion = motion
+
+    def train_dataloader(self) -> Any:
+        # Called every epoch (reload_dataloaders_every_n_epochs=1), also after a resume, so an
+        # epoch's batches depend only on (seed, epoch).
+        epoch = self.trainer.current_epoch if self.trainer is not None else 0
+        loader = mixed_training_loader(self.train_parts, self.seqlen, self.batch_size,
+                                       self.ratio_2d, self.iters, self.seed, self.tail,
+                                       self.workers)  # fmt: skip
+        loader.batch_sampler.set_epoch(epoch)
+        if self.motion is None:
+            return loader
+        self.motion.set_epoch(epoch)
+        motion = DataLoader(
+            self.motion,
+            batch_size=self.batch_size,
+            shuffle=False,
+            collate_fn=_MotionWindowCollate(),
+            num_workers=self.workers,
+        )
+        return {"video": loader, "motion": motion}
+
+    def val_dataloader(self) -> DataLoader:
+        return DataLoader(self.val, batch_size=None, shuffle=False)
+
+
+def _motion_windows(cfg: DictConfig, seqlen: int, epoch_size: int) -> Any:
+    from meva.motion.corpus import load_corpus
+    from meva.motion.windows import MotionWindows
+
+    clips = load_corpus(_plain(cfg.motion), "train", cfg.paths.get("cache_dir"))
+    return MotionWindows(clips, window=seqlen, epoch_size=epoch_size, seed=int(cfg.seed))
+
+
+# ----------------------------------------------------------------------------------------------
+# Evaluation shared by validation summaries and the eval stage
+
+
+def validation_protocol(seqlen: int, fps: float = 30.0) -> Protocol:
+    """The original trainer's validation: non-overlapping windows of ``seqlen``, common-14."""
+    return Protocol(window=seqlen, overlap=0, seam="none", fps=fps)
+
+
+def evaluate_sequences(
+    model: MEVA | VIBE,
+    sequences: Sequence[VideoSequence],
+    protocol: Protocol,
+    chunk_size: int = 32,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Run ``model`` (eval mode) over whole ``sequences`` under ``protocol`` (windows, seams,
+    post-filter) and score them. Returns ``metrics`` (MPJPE, PA-MPJPE, ACC-ERR, …; ``pve`` when
+    every sequence has SMPL labels; ``mpjpe_occluded`` when the data marks occlusion), the
+    per-sequence values, ``n_frames`` and the protocol ``card``."""
+    if protocol.joint_set not in ("common14", "smpl24"):
+        raise ValueError(
+            f"eval.joint_set={protocol.joint_set!r}: the video models are scored on common14 or "
+            "smpl24 (the simulated and VIBE-format test sets store those joints)"
+        )
+    key = "joints3d" if protocol.joint_set == "common14" else "joints3d_smpl24"
+    with_verts = all(s.pose is not None and s.betas is not None for s in sequences)
+    post = protocol.make_post_filter() if protocol.post_filter != "none" else None
+    body = model.body
+    model.eval()
+    evaluated, occluded = [], {}
+    from tqdm import tqdm
+
+    for seq in tqdm(sequences, desc="evaluate", unit="seq", disable=not progress):
+        gt = getattr(seq, key)
+        if gt is None:
+            raise ValueError(f"sequence {seq.dataset}/{seq.name}: no {key} labels to score")
+        features = torch.from_numpy(np.ascontiguousarray(seq.features, dtype=np.float32))
+        with torch.no_grad():
+            stitched = predict_sequence(model, features, protocol.window, protocol.overlap,
+                                        protocol.seam, chunk_size)  # fmt: skip
+            out = sequence_outputs(body, stitched, post, with_vertices=with_verts)
+            gt_verts = None
+            if with_verts:
+                pose = torch.from_numpy(np.asarray(seq.pose, dtype=np.float32)).reshape(-1, 24, 3)
+                gt_verts = body(pose, torch.from_numpy(np.asarray(seq.betas, dtype=np.float32)))
+                gt_verts = gt_verts.vertices
+        evaluated.append(EvalSequence(
+            name=f"{seq.dataset}/{seq.name}", pred_joints=out[key], gt_joints=np.asarray(gt),
+            pred_verts=out.get("vertices"), gt_verts=gt_verts, valid=np.asarray(seq.valid),
+        ))  # fmt: skip
+        if seq.occluded is not None:
+            occluded[f"{seq.dataset}/{seq.name}"] = np.asarray(seq.occluded).any(axis=1)
+    result = evaluate(evaluated, protocol)
+    metrics = dict(result.metrics)
+    if occluded:
+        errors = [result.per_frame[name]["mpjpe"][mask] for name, mask in occluded.items()]
+        errors = np.concatenate(errors)
+        errors = errors[~np.isnan(errors)]
+        metrics["mpjpe_occluded"] = float(errors.mean()) if errors.size else float("nan")
+        metrics["n_occluded_frames"] = int(errors.size)
+    return {
+        "metrics": metrics,
+        "per_sequence": {k: dict(v) for k, v in result.per_sequence.items()},
+        "n_frames": result.n_frames,
+        "n_sequences": result.n_sequences,
+        "card": result.card,
+        "pve": "computed" if with_verts else "not computed: some sequences have no SMPL labels",
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# The video stage
+
+
+def _trainer(cfg: DictConfig, out_dir: Path, training: Mapping[str, Any]) -> lightning.Trainer:
+    trainer_cfg = dict(_plain(cfg.trainer))
+    clash = sorted(set(trainer_cfg) & set(_TRAINER_KEYS_OWNED))
+    if clash:
+        raise ValueError(
+            f"trainer: {clash} are set by the video stage from model.training; remove them from "
+            "the trainer config"
+        )
+    callbacks: list[lightning.Callback] = [
+        ModelCheckpoint(dirpath=out_dir / "checkpoints", filename="best", monitor="val/pa_mpjpe",
+                        mode="min", save_top_k=1, save_last=True, auto_insert_metric_name=False,
+                        enable_version_counter=False),
+    ]  # fmt: skip
+    if trainer_cfg.get("enable_progress_bar", True):
+        callbacks.append(TQDMProgressBar(refresh_rate=10))
+    loggers = [
+        CSVLogger(out_dir, name="logs", version=""),
+        TensorBoardLogger(out_dir, name="tb", version="", default_hp_metric=False),
+    ]
+    return lightning.Trainer(
+        **trainer_cfg,
+        max_epochs=int(training["epochs"]),
+        check_val_every_n_epoch=int(training["val_every_n_epochs"]),
+        reload_dataloaders_every_n_epochs=1,
+        callbacks=callbacks,
+        logger=loggers,
+        default_root_dir=out_dir,
+    )
+
+
+def _check_training(training: Mapping[str, Any], seqlen: int, video_seqlen: int | None) -> None:
+    for key in ("epochs", "iters_per_epoch", "batch_size", "val_every_n_epochs"):
+        value = training[key]
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise ValueError(f"model.training.{key}: expected a positive integer, got {value!r}")
+    if training["epochs"] % training["val_every_n_epochs"]:
+        raise ValueError(
+            f"model.training.epochs={training['epochs']} must be a multiple of "
+            f"val_every_n_epochs={training['val_every_n_epochs']} so the last epoch is validated"
+        )
+    if video_seqlen is not None and video_seqlen != seqlen:
+        log.warning(
+            "Training windows follow model.seqlen=%d; video.seqlen=%d is not used by the video "
+            "stage (set video.seqlen: ${model.seqlen})",
+            seqlen,
+            video_seqlen,
+        )
+
+
+def _export(module: VideoLitModule, cfg: DictConfig, vae_cfg: dict[str, Any] | None,
+            feature_dim: int, path: Path, selected: str) -> None:  # fmt: skip
+    """Write the selected weights and what rebuilding them needs (``model.pt``, atomically)."""
+    model = module.model
+    payload = {
+        "format": _MODEL_FORMAT,
+        "model": _plain(cfg.model),
+        "vae": vae_cfg,
+        "body": _plain(cfg.body),
+        "feature_dim": int(feature_dim),
+        "selected": selected,
+        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+    }
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(payload, tmp)
+    tmp.replace(path)
+
+
+def run_video_stage(
+    cfg: DictConfig, out_dir: str | Path, resume: bool, vae_checkpoint: str | Path | None
+) -> dict[str, Any]:
+    """Train the video model ``cfg.model`` describes on ``cfg.video``; see the module docstring.
+
+    ``vae_checkpoint`` is the ``vae`` artifact's ``best.ckpt`` (MEVA with ``pretrained_vae``;
+    ignored otherwise). ``resume=True`` continues from ``checkpoints/last.ckpt`` when present.
+    Returns the selected checkpoint's validation metrics and the training statistics.
+    """
+    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    model_cfg = _plain(cfg.model)
+    training = model_cfg["training"]
+    seqlen = int(model_cfg["seqlen"])
+    _check_training(training, seqlen, cfg.video.get("seqlen"))
+    lightning.seed_everything(int(cfg.seed), workers=True, verbose=False)
+    started = time.perf_counter()
+
+    vae, vae_cfg = _vae_for(cfg, vae_checkpoint)  # first: a missing VAE artifact fails fast
+    body = build_body_model(**_plain(cfg.body))
+    splits = {split: video_split(cfg, split) for split in ("train", "val")}
+    feature_dim = _feature_dim(splits)
+    val_sequences = [s for s in _sequences(splits["val"]) if s.has_3d]
+    model = build_video_model(model_cfg, feature_dim, body, vae)
+    if isinstance(model, MEVA) and not model.pretrained_vae and model.vae.normalize:
+        _vae_normalization(model.vae, splits["train"], float(cfg.vae.train.normalize_min_std))
+    _set_means(model, training_mean_parameters(splits["train"], body))
+    loss_cfg = dict(model_cfg["loss"])
+    w_motion_disc = float(loss_cfg.pop("w_motion_disc", 0.5))
+    module = VideoLitModule(
+        model=model, loss=VideoLoss(**loss_cfg), protocol=validation_protocol(seqlen),
+        lr=training["lr"], weight_decay=training["weight_decay"],
+        lr_patience=training["lr_patience"], lr_factor=training["lr_factor"],
+        grad_clip_norm=training["grad_clip_norm"], eval_chunk_size=training["eval_chunk_size"],
+        val_every_n_epochs=training["val_every_n_epochs"], w_motion_disc=w_motion_disc,
+        disc_lr=training.get("disc_lr", 1e-4),
+        disc_weight_decay=training.get("disc_weight_decay", 1e-4),
+    )  # fmt: skip
+    motion = None
+    if module.discriminator is not None:
+        motion = _motion_windows(cfg, seqlen, training["iters_per_epoch"] * training["batch_size"])
+    data = _VideoData(splits["train"], val_sequences, seqlen, training["batch_size"],
+                      float(cfg.video.data_2d_ratio), training["iters_per_epoch"], int(cfg.seed),
+                      bool(cfg.video.get("tail_window", True)), training["num_workers"],
+                      motion)  # fmt: skip
+    trainer = _trainer(cfg, out_dir, training)
+    last = out_dir / "checkpoints" / "last.ckpt"
+    ckpt_path = str(last) if resume and last.is_file() else None
+    trainable = sum(p.numel() for p in module.generator_parameters())
+    log.info("Video model <model=%s> %s: %.2f M trainable parameters, %d-d features, windows of "
+             "%d, %d epochs x %d iterations x %d windows, %s", model_cfg["name"],
+             type(model).__name__, trainable / 1e6, feature_dim, seqlen, training["epochs"],
+             training["iters_per_epoch"], training["batch_size"],
+             "resuming from last.ckpt" if ckpt_path else "from scratch")  # fmt: skip
+    data_seconds = time.perf_counter() - started
+    trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
+    train_seconds = time.perf_counter() - started - data_seconds
+
+    best = out_dir / "checkpoints" / "best.ckpt"
+    chosen = best if best.is_file() else last
+    if not chosen.is_file():
+        raise RuntimeError(f"video stage: training wrote no checkpoint under {out_dir}")
+    state = torch.load(chosen, map_location="cpu", weights_only=True)
+    module.load_state_dict(state["state_dict"])
+    selected = f"checkpoints/{chosen.name} (epoch {state['epoch']})"
+    _export(module, cfg, vae_cfg, feature_dim, out_dir / MODEL_FILE, selected)
+    val = evaluate_sequences(model, val_sequences, validation_protocol(seqlen),
+                             training["eval_chunk_size"])  # fmt: skip
+    frames = int(trainer.global_step) * training["batch_size"] * seqlen
+    metrics = {
+        "model": model_cfg["name"],
+        "selected": selected,
+        "checkpoint": MODEL_FILE,
+        "val": val["metrics"],
+        "val_card": val["card"],
+        "global_step": int(trainer.global_step),
+        "trainable_parameters": int(trainable),
+        "feature_dim": int(feature_dim),
+        "data_seconds": data_seconds,
+        "train_seconds": train_seconds,
+        "train_frames_per_s": frames / train_seconds if train_seconds > 0 else float("nan"),
+        "optimized_metric": val["metrics"]["pa_mpjpe"],
+    }
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    log.info("Video stage done: selected %s, validation MPJPE %.1f / PA-MPJPE %.1f / ACC-ERR "
+             "%.2f", selected, val["metrics"]["mpjpe"], val["metrics"]["pa_mpjpe"],
+             val["metrics"]["accel_error"])  # fmt: skip
+    return metrics
+
+
+# ----------------------------------------------------------------------------------------------
+# The eval stage
+
+
+def load_video_model(path: str | Path, body: BodyModel) -> tuple[MEVA | VIBE, dict[str, Any]]:
+    """Rebuild a model exported by the video stage (``model.pt``); returns it and its metadata."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"video model {path} does not exist; run `python src/run.py stage=video` first"
+        )
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # any unpickling failure means a bad file
+        raise ValueError(f"video model {path}: not a readable model file ({err})") from err
+    if not isinstance(payload, dict) or payload.get("format") != _MODEL_FORMAT:
+        raise ValueError(f"video model {path}: not a {_MODEL_FORMAT} file (wrong or old format)")
+    vae = MotionVAE(**payload["vae"]) if payload["vae"] is not None else None
+    model = build_video_model(payload["model"], int(payload["feature_dim"]), body, vae)
+    model.load_state_dict(payload["state_dict"])
+    model.eval()
+    meta = {k: v for k, v in payload.items() if k != "state_dict"}
+    return model, meta
+
+
+def _max_window(model: MEVA | VIBE) -> int | None:
+    return model.vae.window if isinstance(model, MEVA) else None
+
+
+def run_eval_stage(
+    cfg: DictConfig, out_dir: str | Path, video_checkpoint: str | Path
+) -> dict[str, Any]:
+    """Evaluate ``video_checkpoint`` (a video artifact's ``model.pt``) on every test dataset of
+    ``cfg.video`` under the protocol ``cfg.eval``; writes ``metrics.json`` and ``metrics.md``."""
+    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    body = build_body_model(**_plain(cfg.body))
+    model, meta = load_video_model(video_checkpoint, body)
+    if meta["body"] != _plain(cfg.body):
+        raise ValueError(
+            f"video model {video_checkpoint} was trained with body {meta['body']}, but the eval "
+            f"config has body {_plain(cfg.body)}; evaluate with the training body"
+        )
+    protocol = Protocol.from_mapping(_plain(cfg.eval))
+    limit = _max_window(model)
+    if limit is not None and protocol.window > limit:
+        raise ValueError(
+            f"eval.window={protocol.window} is longer than the model's VAE window W={limit}; "
+            f"evaluate with eval.window ≤ {limit} (the default follows model.seqlen)"
+        )
+    test = video_split(cfg, "test")
+    feature_dims = {s.feature_dim for s in _sequences(test)}
+    if feature_dims != {int(meta["feature_dim"])}:
+        raise ValueError(
+            f"the test features are {sorted(feature_dims)}-d but the model was trained on "
+            f"{meta['feature_dim']}-d features; evaluate on the video data it was trained for"
+        )
+    chunk = int(meta["model"]["training"]["eval_chunk_size"])
+    results: dict[str, Any] = {}
+    for name, part in test.items():
+        if not part.sequences:
+            raise ValueError(f"test set {name!r} has no sequences")
+        started = time.perf_counter()
+        results[name] = evaluate_sequences(model, part.sequences, protocol, chunk, progress=True)
+        results[name]["seconds"] = time.perf_counter() - started
+        m = results[name]["metrics"]
+        log.info("test %s: MPJPE %.1f, PA-MPJPE %.1f, ACC-ERR %.2f (%s)", name, m["mpjpe"],
+                 m["pa_mpjpe"], m["accel_error"], results[name]["card"])  # fmt: skip
+    summary = {
+        "model": meta["model"]["name"],
+        "selected": meta["selected"],
+        "protocol": protocol.card(),
+        "test": {k: v["metrics"] for k, v in results.items()},
+        "optimized_metric": results[next(iter(results))]["metrics"]["pa_mpjpe"],
+    }
+    (out_dir / "per_sequence.json").write_text(json.dumps(
+        {k: {"per_sequence": v["per_sequence"], "card": v["card"], "pve": v["pve"]}
+         for k, v in results.items()}, indent=1))  # fmt: skip
+    (out_dir / "metrics.md").write_text(format_eval_table(summary["test"], protocol.card()))
+    (out_dir / "metrics.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def format_eval_table(test: Mapping[str, Mapping[str, float]], card: str) -> str:
+    """A Markdown table of the test metrics (one row per test set) with the protocol card."""
+    columns = [("mpjpe", "MPJPE"), ("pa_mpjpe", "PA-MPJPE"), ("accel_error", "ACC-ERR"),
+               ("pve", "PVE"), ("mpjpe_occluded", "MPJPE (occluded)")]  # fmt: skip
+    shown = [(k, t) for k, t in columns if any(k in m for m in test.values())]
+    lines = ["| test set | " + " | ".join(t for _, t in shown) + " |",
+             "|---|" + "---|" * len(shown)]  # fmt: skip
+    for name, m in test.items():
+        cells = [f"{m[k]:.1f}" if k in m else "—" for k, _ in shown]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + f"\n\n{card}\n"

@@ -1,39 +1,184 @@
-"""Runs the stages an experiment needs (``stage=...``) from one composed config.
+"""Runs the stages an experiment needs (``stage=...``) through the run store.
 
-Each stage is a function ``cfg -> dict`` registered in ``_STAGES``; heavy imports happen inside
-the stage so ``--help`` and config inspection stay fast.
+An experiment is the chain ``vae → video → eval`` (DESIGN.md, "Stages and the run store"). Each
+stage's key hashes exactly the config it depends on plus its upstream keys (see
+:func:`plan_stages`), so a finished stage is reused, an interrupted one resumes from its last
+checkpoint, and ``force=true`` recomputes the stages this run asks for. ``stage=`` picks where
+the chain stops:
+
+- ``body``: build the body model, pose it, log joint statistics (no store);
+- ``vae`` / ``video`` / ``eval``: that stage and the ones it needs (VIBE and MEVA without a
+  pretrained VAE need no ``vae`` stage);
+- ``all``: the same as ``eval`` (the default experiment);
+- ``plan``: print every stage's key and status, run nothing.
+
+Heavy imports happen inside the stage functions so ``--help`` and ``stage=plan`` stay fast.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
+
+from meva.store import RunStore, run_stage, select, stage_key
+from meva.store.provenance import fingerprint_files
 
 log = logging.getLogger(__name__)
 
+STAGE_CHAIN = ("vae", "video", "eval")
+TARGETS = ("body", "plan", "all", *STAGE_CHAIN)
 
-def _stage_body(cfg: DictConfig) -> dict:
-    """Build the body, pose it with random poses, and log joint statistics."""
-    from meva.geometry.demo import body_demo
+# Config keys that hold machine paths or only change logging: never part of a stage key (the
+# data a path points at enters the key through its fingerprint instead).
+_PATH_KEYS = ("motion.root", "motion.mapping_file", "video.db_dir", "body.model_path",
+              "body.h36m_regressor_path")  # fmt: skip
+_COSMETIC_TRAINER_KEYS = ("enable_progress_bar", "enable_model_summary", "log_every_n_steps",
+                          "num_sanity_val_steps")  # fmt: skip
 
-    return body_demo(cfg)
+
+@dataclass(frozen=True)
+class StagePlan:
+    """One stage of this run: its key, the config subset the key hashes, and upstream keys."""
+
+    stage: str
+    key: str
+    config: dict[str, Any]
+    upstream: dict[str, str]
 
 
-_STAGES: dict[str, Callable[[DictConfig], dict]] = {
-    "body": _stage_body,
-    "vae": lambda cfg: __import__(
-        "meva.training.vae_stage", fromlist=["run_configured_vae_stage"]
-    ).run_configured_vae_stage(cfg),
-}
+def needs_vae(cfg: DictConfig) -> bool:
+    """Whether the video model builds on a trained ``vae`` artifact (MEVA with a pretrained VAE)."""
+    return cfg.model.name == "meva" and bool(cfg.model.get("pretrained_vae", True))
+
+
+def _existing(cfg: DictConfig, paths: tuple[str, ...]) -> list[str]:
+    return [p for p in paths if OmegaConf.select(cfg, p, default=None) is not None]
+
+
+def _subset(cfg: DictConfig, include: list[str]) -> dict[str, Any]:
+    """``include`` from ``cfg`` without machine paths and cosmetic trainer flags."""
+    exclude = _existing(cfg, _PATH_KEYS) + _existing(
+        cfg, tuple(f"trainer.{k}" for k in _COSMETIC_TRAINER_KEYS)
+    )
+    subset = select(cfg, include, exclude=[p for p in exclude if p.split(".")[0] in include])
+    data = data_fingerprint(cfg, include)
+    if data:
+        subset["data"] = data
+    return subset
+
+
+def data_fingerprint(cfg: DictConfig, include: list[str]) -> dict[str, str]:
+    """One hash per file-backed input the subset depends on (motion corpus, SMPL file, video db).
+
+    Generated data (``motion=synthetic``, ``video=synthetic``, the built-in body) is identified by
+    its config (seeds and knobs), which the key already holds.
+    """
+    sources = {
+        "motion": ("motion.root", "motion.pattern"),
+        "body": ("body.model_path", None),
+        "video": ("video.db_dir", None),
+    }
+    out: dict[str, str] = {}
+    for group, (path_key, pattern_key) in sources.items():
+        if group not in include:
+            continue
+        root = OmegaConf.select(cfg, path_key, default=None)
+        if root is None:
+            continue
+        root = Path(str(root))
+        if not root.exists():
+            raise FileNotFoundError(f"{path_key}={root}: no such file or folder")
+        pattern = OmegaConf.select(cfg, pattern_key, default="**/*") if pattern_key else "**/*"
+        files = [root] if root.is_file() else sorted(p for p in root.glob(pattern) if p.is_file())
+        if not files:
+            raise FileNotFoundError(f"{path_key}={root}: no files match {pattern!r}")
+        hashes = fingerprint_files(files, base=root if root.is_dir() else root.parent)
+        out[group] = stage_key("data", hashes, {}).removeprefix("data-")
+    return out
+
+
+def plan_stages(cfg: DictConfig) -> list[StagePlan]:
+    """The stages ``cfg.stage`` needs, in order, with their keys.
+
+    - ``vae`` hashes ``motion, augment, vae, body, seed, trainer``;
+    - ``video`` hashes ``video, motion, model, body, seed, trainer`` (plus ``vae`` for MEVA) and
+      the ``vae`` key when it builds on one;
+    - ``eval`` hashes ``eval`` and the ``video`` key (a post-filter change re-runs only eval).
+    """
+    target = "eval" if cfg.stage in ("all", "plan") else cfg.stage
+    if target not in STAGE_CHAIN:
+        raise ValueError(f"stage: expected one of {list(TARGETS)}, got {cfg.stage!r}")
+    plans: dict[str, StagePlan] = {}
+    if needs_vae(cfg) or target == "vae":
+        config = _subset(cfg, ["motion", "augment", "vae", "body", "seed", "trainer"])
+        plans["vae"] = StagePlan("vae", stage_key("vae", config, {}), config, {})
+    if target in ("video", "eval"):
+        include = ["video", "motion", "model", "body", "seed", "trainer"]
+        if cfg.model.name == "meva":
+            include.append("vae")
+        config = _subset(cfg, include)
+        upstream = {"vae": plans["vae"].key} if "vae" in plans else {}
+        plans["video"] = StagePlan("video", stage_key("video", config, upstream), config, upstream)
+    if target == "eval":
+        config = _subset(cfg, ["eval"])
+        upstream = {"video": plans["video"].key}
+        plans["eval"] = StagePlan("eval", stage_key("eval", config, upstream), config, upstream)
+    return list(plans.values())
+
+
+def _stage_fn(cfg: DictConfig, plan: StagePlan, done: Mapping[str, Any]) -> Callable[..., dict]:
+    """The function that computes ``plan.stage`` into its artifact, given finished upstreams."""
+    if plan.stage == "vae":
+        from meva.training.vae_stage import run_vae_stage
+
+        return lambda artifact, resume: run_vae_stage(cfg, artifact.path, resume)
+    if plan.stage == "video":
+        from meva.training.video_stage import run_video_stage
+
+        vae_ckpt = None
+        if "vae" in plan.upstream:
+            vae = done["vae"]
+            vae_ckpt = vae.artifact.path / str(vae.metrics["checkpoint"])
+        return lambda artifact, resume: run_video_stage(cfg, artifact.path, resume, vae_ckpt)
+    from meva.training.video_stage import run_eval_stage
+
+    video_ckpt = done["video"].artifact.path / "model.pt"
+    return lambda artifact, resume: run_eval_stage(cfg, artifact.path, video_ckpt)
+
+
+def _log_plan(store: RunStore, plans: list[StagePlan]) -> None:
+    for p in plans:
+        artifact = store.artifact(p.stage, p.key)
+        log.info("%-5s %s  %-8s %s", p.stage, p.key, artifact.status.value, artifact.path)
 
 
 def run(cfg: DictConfig) -> float | None:
     """Run ``cfg.stage`` and return its optimised metric (``None`` when there is none)."""
-    stage = cfg.stage
-    if stage not in _STAGES:
-        raise ValueError(f"stage: expected one of {sorted(_STAGES)}, got {stage!r}")
-    log.info("Running stage <stage=%s>", stage)
-    result = _STAGES[stage](cfg)
-    return result.get("optimized_metric")
+    if cfg.stage == "body":
+        from meva.geometry.demo import body_demo
+
+        return body_demo(cfg).get("optimized_metric")
+    plans = plan_stages(cfg)
+    store = RunStore(Path(cfg.paths.runs_dir))
+    log.info("Stages of this run (stage, key, status, folder):")
+    _log_plan(store, plans)
+    if cfg.stage == "plan":
+        return None
+    done: dict[str, Any] = {}
+    for p in plans:
+        result = run_stage(store, p.stage, p.key, p.config, _stage_fn(cfg, p, done),
+                           force=bool(cfg.force), upstream=p.upstream)  # fmt: skip
+        log.info("%s %s: %s", p.stage, p.key, result.outcome.value)
+        done[p.stage] = result
+    last = done[plans[-1].stage]
+    table = last.artifact.file("metrics.md")
+    if table.is_file():
+        log.info("%s results (%s):\n%s", plans[-1].stage, last.key, table.read_text())
+    log.info("Artifacts: %s", ", ".join(str(d.artifact.path) for d in done.values()))
+    value = last.metrics.get("optimized_metric")
+    return None if value is None else float(value)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 from tqdm import tqdm
 
 from meva.geometry.body import BodyModel
@@ -41,9 +42,9 @@ from meva.motion.synthetic_anatomy import (
     rot_y,
 )
 from meva.motion.synthetic_gestures import ArmCircles, Idle, Reach, Wave
-from meva.motion.synthetic_locomotion import Run, SideStep, Turn, Walk
+from meva.motion.synthetic_locomotion import STANCE_REACH, Run, SideStep, Turn, Walk
 from meva.motion.synthetic_rig import BodyRig, reach_height, solve_leg
-from meva.motion.synthetic_steps import RootPath, StepPlanner, foot_trajectories
+from meva.motion.synthetic_steps import FootTargets, RootPath, StepPlanner, foot_trajectories
 from meva.motion.synthetic_style import SubjectStyle, sample_subject
 from meva.motion.synthetic_whole_body import Jump, Kick, SitStand, Squat
 
@@ -67,7 +68,7 @@ ACTION_FAMILIES: dict[str, type[Action]] = {
     )
 }
 DEFAULT_SUBJECTS = {"train": 24, "val": 4, "test": 4}
-SOFTMIN_METRES = 0.01  # temperature of the soft minimum between wanted and reachable height
+REACH_WINDOW_SECONDS = 0.2  # a lowering of the pelvis for reach is spread over ± this
 MAX_ACCELERATION = 2.5  # m/s², for starting and stopping
 PREROLL_SECONDS = 1.5  # a continuous first action runs this long before the first frame
 
@@ -114,12 +115,6 @@ def _cumulative(rate: np.ndarray, dt: float) -> np.ndarray:
     out = np.zeros_like(rate)
     out[1:] = np.cumsum(0.5 * (rate[1:] + rate[:-1]) * dt, axis=0)
     return out
-
-
-def _softmin(values: np.ndarray, temperature: float) -> np.ndarray:
-    """Smooth minimum over the last axis (≤ the true minimum, within T·log k of it)."""
-    low = values.min(axis=-1, keepdims=True)
-    return low[..., 0] - temperature * np.log(np.exp(-(values - low) / temperature).sum(axis=-1))
 
 
 def _slerp_rotmats(r0: np.ndarray, r1: np.ndarray, weight: np.ndarray) -> np.ndarray:
@@ -223,6 +218,9 @@ class _Composer:
             yaw += w * cmd.yaw_rate
             cad += w * cmd.cadence
             duty += w * cmd.duty
+        # A stance cannot carry the body further than the legs reach: faster means shorter.
+        reach = STANCE_REACH * self.rig.stand_height * cad
+        duty = np.minimum(duty, reach / np.maximum(np.hypot(fwd, lat), 1e-6))
         heading = heading0 + _cumulative(yaw, self.dt)
         phase = phase0 + _cumulative(cad, self.dt)
         velocity = np.stack(
@@ -278,11 +276,7 @@ class _Composer:
             axis=1,
         )
         feet = foot_trajectories(self.rig, planner, self.times, pose.pelvis_height)
-        limits = [pose.pelvis_height]
-        for side in (0, 1):
-            reach = reach_height(self.rig, side, root_rot, pelvis_xz, feet.ankle[:, side])
-            limits.append(np.where(feet.contact[:, side], reach, np.inf))
-        height = _softmin(np.stack(limits, axis=-1), SOFTMIN_METRES)
+        height = self._reachable_height(pose.pelvis_height, root_rot, pelvis_xz, feet)
         pelvis = np.stack([pelvis_xz[:, 0], height, pelvis_xz[:, 1]], axis=1)
         local[:, 0] = root_rot
         for side in (0, 1):
@@ -299,6 +293,25 @@ class _Composer:
                     rot[f] = _slerp_rotmats(ik[slot][f], pose.leg_rotations[f, side, slot], w[f])
                 local[:, joint] = rot
         return local, pelvis, feet.contact, path.heading
+
+    def _reachable_height(
+        self, wanted: np.ndarray, root_rot: np.ndarray, pelvis_xz: np.ndarray, feet: FootTargets
+    ) -> np.ndarray:
+        """The wanted pelvis height (n,), lowered wherever a leg could not reach its foot
+        target (planted or swinging; a jump's flight follows the pelvis instead).
+
+        The lowering is widened by ±``REACH_WINDOW_SECONDS`` and smoothed within it, so it
+        is at least what every frame needs and never appears or vanishes in one frame.
+        """
+        limit = np.full_like(wanted, np.inf)
+        for side in (0, 1):
+            reach = reach_height(self.rig, side, root_rot, pelvis_xz, feet.ankle[:, side])
+            limit = np.minimum(limit, np.where(feet.airborne[:, side], np.inf, reach))
+        deficit = np.maximum(wanted - limit, 0.0)
+        radius = max(1, round(REACH_WINDOW_SECONDS / self.dt))
+        widened = maximum_filter1d(deficit, size=2 * radius + 1, mode="nearest")
+        smooth = gaussian_filter1d(widened, sigma=radius / 3.0, mode="nearest", truncate=3.0)
+        return wanted - smooth
 
     def ground(self, local: np.ndarray, pelvis: np.ndarray, contact: np.ndarray) -> np.ndarray:
         """Vertical shift (n,) putting the lowest planted sole point on y = 0.
@@ -341,6 +354,12 @@ def _synthesize(
     num_frames: int | None = None,
 ) -> AnnotatedClip:
     """Compose, ground and crop one clip; it starts facing ``heading0`` above the origin."""
+    short = [round(d, 3) for _, d in schedule if d <= transition + 1.0 / fps]
+    if short:
+        raise ValueError(
+            f"durations: every segment must last longer than transition_seconds "
+            f"({transition} s), got {short}"
+        )
     preroll = PREROLL_SECONDS if schedule[0][0].continuous else 0.0
     schedule = [(schedule[0][0], schedule[0][1] + preroll), *schedule[1:]]
     composer = _Composer(schedule, style, rig, fps, transition)

@@ -161,12 +161,16 @@ def window(t: np.ndarray, t0: float, t1: float, rise: float) -> np.ndarray:
 def keyframes(t: np.ndarray, keys: Sequence[tuple[float, float]]) -> np.ndarray:
     """Shape-preserving (PCHIP) curve through ``keys`` (time, value), held flat outside.
 
-    PCHIP never overshoots the keys, so a joint keyed inside its range stays inside it.
+    PCHIP never overshoots the keys, so a joint keyed inside its range stays inside it. The
+    curve arrives at the first and last key with zero slope (a flat key is added on each side),
+    so holding it flat outside is smooth.
     """
     kt = np.array([k[0] for k in keys], dtype=np.float64)
     kv = np.array([k[1] for k in keys], dtype=np.float64)
     if kt.size < 2 or np.any(np.diff(kt) <= 0):
         raise ValueError(f"keyframes: need ≥ 2 keys at increasing times, got {kt.tolist()}")
+    kt = np.concatenate([[kt[0] - 1.0], kt, [kt[-1] + 1.0]])
+    kv = np.concatenate([[kv[0]], kv, [kv[-1]]])
     return PchipInterpolator(kt, kv)(np.clip(t, kt[0], kt[-1]))
 
 

@@ -132,11 +132,11 @@ class Wave(Action):
 
 
 _REACH_TARGETS = {
-    # direction: shoulder flex, shoulder elevation, elbow, spine flex, pelvis drop (m)
-    "forward": (85.0, 12.0, 8.0, 6.0, 0.0),
-    "up": (165.0, 10.0, 8.0, -4.0, 0.0),
-    "side": (10.0, 90.0, 8.0, 2.0, 0.0),
-    "low": (55.0, 8.0, 5.0, 45.0, 0.07),
+    # direction: shoulder flex, elevation, twist (°), elbow (°), spine flex (°), pelvis drop (m)
+    "forward": (85.0, 12.0, 0.0, 8.0, 6.0, 0.0),
+    "up": (160.0, 15.0, -60.0, 8.0, -4.0, 0.0),  # the upper arm turns in as it goes overhead
+    "side": (10.0, 90.0, 0.0, 8.0, 2.0, 0.0),
+    "low": (55.0, 8.0, 0.0, 5.0, 45.0, 0.07),
 }
 
 
@@ -175,9 +175,10 @@ class Reach(Action):
             a = t0 + k * self.rep_seconds
             r = self.rep_seconds
             w = keyframes(t, [(a, 0.0), (a + 0.38 * r, 1.0), (a + 0.6 * r, 1.0), (a + r, 0.0)])
-            flex, elev, elbow, spine, drop = _REACH_TARGETS[direction]
+            flex, elev, twist, elbow, spine, drop = _REACH_TARGETS[direction]
             s = side_name(side)
-            for key, value in (("sh_flex", flex), ("sh_elev", elev), ("elbow", elbow)):
+            targets = (("sh_flex", flex), ("sh_elev", elev), ("sh_twist", twist), ("elbow", elbow))
+            for key, value in targets:
                 chan = getattr(ch, f"{key}_{s}")
                 chan[:] = chan + w * (np.radians(value) - chan)
             getattr(ch, f"collar_prot_{s}")[:] += np.radians(10.0) * w

@@ -21,10 +21,12 @@ from meva.motion.synthetic_action import (
     standing_pose,
     window,
 )
-from meva.motion.synthetic_steps import StepPlanner, Swing
+from meva.motion.synthetic_steps import MIN_SUPPORT, StepPlanner, Swing
 from meva.motion.synthetic_style import SubjectStyle
 
 CONTINUOUS_SECONDS = (2.5, 4.5)  # drawn length of a continuous action segment
+STANCE_REACH = 1.0  # longest stance travel, in standing pelvis heights
+BEHIND_REACH = 0.45  # furthest a planted foot trails the hip, in standing pelvis heights
 
 
 @dataclass(frozen=True)
@@ -48,37 +50,49 @@ def plan_gait(
 ) -> None:
     """Add the phase-timed steps of both feet whose lift-off falls in [``t_from``, ``t_to``).
 
-    A stance that began at phase c lasts the clip's blended duty at that moment, so the gait's
-    own ``duty`` only applies where the segment is not blending with another gait.
+    A foot lands at each integer phase (the right foot half a cycle later) and lifts when the
+    clip's blended duty has elapsed — or earlier, once the root has passed the footprint by
+    ``BEHIND_REACH`` pelvis heights (speeding up must not leave a foot stretched behind). Each
+    footprint is placed under the hip at ``under_hip`` of the stance.
     """
     phase_from = float(np.interp(t_from, ctx.clip_times, ctx.clip_phase))
     phase_to = float(np.interp(t_to, ctx.clip_times, ctx.clip_phase))
-    events = []
+    rate = np.gradient(ctx.clip_phase, ctx.clip_times)
+    travel = planner.path.distance
+    behind = BEHIND_REACH * ctx.rig.stand_height
     for side, shift in ((0, 0.0), (1, 0.5)):
+        placed_at = max(planner.current(side).t0, ctx.clip_times[0])
         for cycle in range(int(np.floor(phase_from)) - 1, int(np.ceil(phase_to)) + 2):
             landed = ctx.time_at_phase(cycle - shift)
             duty = float(np.interp(landed, ctx.clip_times, ctx.clip_duty))
             t_lift = ctx.time_at_phase(cycle + duty - shift)
             t_land = ctx.time_at_phase(cycle + 1 - shift)
-            if t_from <= t_lift < t_to and t_land > t_lift:
-                events.append((t_lift, side, t_land))
-    rate = np.gradient(ctx.clip_phase, ctx.clip_times)
-    for t_lift, side, t_land in sorted(events):
-        cadence = float(np.interp(t_land, ctx.clip_times, rate))
-        duty = float(np.interp(t_land, ctx.clip_times, ctx.clip_duty))
-        stance = duty / max(cadence, 1e-3)
-        footprint = planner.nominal(side, t_land + gait.under_hip * stance, gait.width)
-        planner.step(
-            side,
-            t_lift,
-            t_land,
-            footprint,
-            Swing(gait.lift),
-            pitch_out=gait.pitch_out,
-            rise_out=gait.rise_fraction * stance,
-            pitch_in=gait.pitch_in,
-            settle_in=min(gait.settle_in, 0.3 * stance),
-        )
+            if not t_from <= t_lift < t_to or t_land <= t_lift:
+                continue
+            gone = float(np.interp(placed_at, ctx.clip_times, travel)) + behind
+            if gone < travel[-1]:
+                t_lift = min(t_lift, float(np.interp(gone, travel, ctx.clip_times)))
+            t_lift = max(t_lift, planner.current(side).t0 + MIN_SUPPORT)
+            if t_land <= t_lift + 0.05:
+                continue
+            cadence = float(np.interp(t_land, ctx.clip_times, rate))
+            duty = float(np.interp(t_land, ctx.clip_times, ctx.clip_duty))
+            stance = duty / max(cadence, 1e-3)
+            mid = t_land + gait.under_hip * stance
+            previous = t_lift - planner.current(side).t0
+            done = planner.step(
+                side,
+                t_lift,
+                t_land,
+                planner.nominal(side, mid, gait.width),
+                Swing(gait.lift),
+                pitch_out=gait.pitch_out,
+                rise_out=gait.rise_fraction * min(previous, stance),
+                pitch_in=gait.pitch_in,
+                settle_in=min(gait.settle_in, 0.3 * stance),
+            )
+            if done:
+                placed_at = mid
 
 
 def _gait_upper_body(

@@ -18,7 +18,7 @@ import torch
 
 from meva.geometry.body import BodyModel
 from meva.geometry.joints import SMPL_PARENTS
-from meva.motion.synthetic_anatomy import ANKLE, HIP, KNEE, TOE, rot_x, rot_y, rot_z
+from meva.motion.synthetic_anatomy import ANKLE, HIP, KNEE, TOE, rot_x, rot_y
 
 MIN_KNEE_FLEX = np.radians(2.0)  # the IK never locks the knee straight
 MAX_KNEE_FLEX = np.radians(150.0)
@@ -144,6 +144,27 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
+def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Smallest rotations (n, 3, 3) taking unit vectors ``a`` (n, 3) onto ``b`` (n, 3)."""
+    axis = np.cross(a, b)
+    sin = np.linalg.norm(axis, axis=-1)
+    cos = np.einsum("ni,ni->n", a, b)
+    return _axis_rotation(axis / np.maximum(sin, 1e-12)[:, None], np.arctan2(sin, cos))
+
+
+def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues: rotations (n, 3, 3) by ``angle`` (n,) about unit ``axis`` (n, 3)."""
+    k = np.zeros((axis.shape[0], 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    k -= np.swapaxes(k, 1, 2)
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+def _perpendicular(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    return v - np.einsum("ni,ni->n", v, axis)[:, None] * axis
+
+
 def solve_leg(
     rig: BodyRig,
     side: int,
@@ -156,27 +177,32 @@ def solve_leg(
 
     ``root_rot`` (n, 3, 3) is the root's global rotation, ``pelvis`` (n, 3) its position,
     ``ankle_target`` (n, 3) the wanted world ankle position and ``foot_rot`` (n, 3, 3) the
-    wanted global foot orientation. The hip is ``Rz(α) Rx(f) Ry(τ)``: τ turns the knee towards
-    the foot's heading (limited to ±40°), f flexes and α abducts so the ankle lands on the
-    target; the knee is a hinge bent forward only. A target out of reach is approached along
-    its direction. The ankle takes whatever rotation makes the foot match ``foot_rot``.
+    wanted global foot orientation. The knee is a hinge bent forward only, by the angle that
+    makes the hip–ankle distance right. The hip turns the knee towards the foot's heading
+    (``Ry(τ)``, τ limited to ±40°), swings the hip–ankle line onto the target by the smallest
+    rotation, then twists about that line so the knee's forward direction stays as close as
+    possible to the turned pelvis' forward. A target out of reach is approached along its
+    direction. The ankle takes whatever rotation makes the foot match ``foot_rot``.
     """
     hip = pelvis + root_rot @ rig.offsets[HIP[side]]
     d = np.einsum("nji,nj->ni", root_rot, ankle_target - hip)  # target in the pelvis frame
     dist = np.linalg.norm(d, axis=-1)
     reach = rig.leg_length(side) * 0.999
-    d = d * (np.minimum(dist, reach) / np.maximum(dist, 1e-9))[:, None]
     kappa = _knee_flex_for_length(rig, side, np.minimum(dist, reach))
-    # Hip twist: the foot's forward direction seen from the pelvis.
     foot_fwd = np.einsum("nji,nj->ni", root_rot, foot_rot[:, :, 2])
     tau = np.clip(np.arctan2(foot_fwd[:, 0], foot_fwd[:, 2]), -MAX_HIP_TWIST, MAX_HIP_TWIST)
-    u = np.einsum("nij,nj->ni", rot_y(tau), _leg_vector(rig, side, kappa))
-    r = np.hypot(u[:, 1], u[:, 2])
-    theta_u = np.arctan2(u[:, 2], u[:, 1])
-    flex = _wrap(np.pi - np.arcsin(np.clip(d[:, 2] / r, -1.0, 1.0)) - theta_u)
-    w_y = r * np.cos(theta_u + flex)
-    abd = _wrap(np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(w_y, u[:, 0]))
-    hip_rot = rot_z(abd) @ rot_x(flex) @ rot_y(tau)
+    turn = rot_y(tau)
+    u = np.einsum("nij,nj->ni", turn, _leg_vector(rig, side, kappa))
+    u_hat = u / np.linalg.norm(u, axis=-1, keepdims=True)
+    d_hat = d / np.maximum(dist, 1e-9)[:, None]
+    swing = _rotation_between(u_hat, d_hat)
+    forward = turn[:, :, 2]  # the knee's forward direction once turned by τ
+    have = _perpendicular(np.einsum("nij,nj->ni", swing, forward), d_hat)
+    want = _perpendicular(forward, d_hat)
+    psi = np.arctan2(
+        np.einsum("ni,ni->n", np.cross(have, want), d_hat), np.einsum("ni,ni->n", have, want)
+    )
+    hip_rot = _axis_rotation(d_hat, psi) @ swing @ turn
     knee_rot = rot_x(kappa)
     knee_glob = root_rot @ hip_rot @ knee_rot
     ankle_rot = np.swapaxes(knee_glob, -1, -2) @ foot_rot

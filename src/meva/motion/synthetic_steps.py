@@ -64,6 +64,12 @@ class RootPath:
     z: np.ndarray
     heading: np.ndarray
 
+    @property
+    def distance(self) -> np.ndarray:
+        """Distance travelled (n,) along the path since its first frame, metres."""
+        step = np.hypot(np.diff(self.x), np.diff(self.z))
+        return np.concatenate([[0.0], np.cumsum(step)])
+
     def at(self, t: float) -> tuple[float, float, float]:
         """(x, z, heading) at time ``t``, held constant outside the path."""
         return (
@@ -176,12 +182,14 @@ class StepPlanner:
 class FootTargets:
     """Per-frame foot targets for both feet: ``ankle`` (n, 2, 3) world ankle positions,
     ``rotation`` (n, 2, 3, 3) global foot orientations, ``toe_flex`` (n, 2) toe-joint plantar
-    angle (rad), ``contact`` (n, 2) whether the foot is planted."""
+    angle (rad), ``contact`` (n, 2) whether the foot is planted, ``airborne`` (n, 2) whether it
+    is in a swing that follows the pelvis (a jump's flight)."""
 
     ankle: np.ndarray
     rotation: np.ndarray
     toe_flex: np.ndarray
     contact: np.ndarray
+    airborne: np.ndarray
 
 
 def _smoothstep(x: np.ndarray) -> np.ndarray:
@@ -246,6 +254,7 @@ def foot_trajectories(
     yaw = np.zeros((n, 2))
     toe = np.zeros((n, 2))
     contact = np.zeros((n, 2), dtype=bool)
+    airborne = np.zeros((n, 2), dtype=bool)
     for side in (0, 1):
         sups, swings = planner.supports[side], planner.swings[side]
         for sup in sups:
@@ -269,6 +278,7 @@ def foot_trajectories(
             path = _hermite(pa[1], va, pb[0], vb, s[:, None], dur)
             path[:, 1] += swing.lift * _lift_profile(s)
             if swing.follow_pelvis:
+                airborne[m, side] = True
                 h0, h1 = np.interp([a.t1, b.t0], times, pelvis_height)
                 path[:, 1] += np.interp(t, times, pelvis_height) - ((1 - s) * h0 + s * h1)
             ankle[m, side] = path
@@ -278,4 +288,4 @@ def foot_trajectories(
             fade = np.clip(s / 0.3, 0.0, 1.0)
             toe[m, side] = -max(ra[1], 0.0) * (1.0 - fade * fade * (3 - 2 * fade))
     rotation = rot_y(yaw) @ rot_x(pitch)
-    return FootTargets(ankle=ankle, rotation=rotation, toe_flex=toe, contact=contact)
+    return FootTargets(ankle, rotation, toe, contact, airborne)

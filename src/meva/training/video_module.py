@@ -192,6 +192,7 @@ class VideoLitModule(lightning.LightningModule):
         self.discriminator: nn.Module | None = getattr(model, "discriminator", None)
         self.automatic_optimization = self.discriminator is None
         self._val_sequences: list[EvalSequence] = []
+        self.batches_this_session = 0  # training batches run by this process (throughput)
 
     # ------------------------------------------------------------------ parameters
     def generator_parameters(self) -> list[nn.Parameter]:
@@ -242,6 +243,7 @@ class VideoLitModule(lightning.LightningModule):
 
     def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor | None:
         video = batch.get("video", batch)
+        self.batches_this_session += 1
         total, terms = self._generator_loss(video)
         if not torch.isfinite(total):
             raise FloatingPointError(

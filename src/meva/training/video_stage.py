@@ -66,7 +66,13 @@ from meva.training.video_module import (
     sequence_outputs,
 )
 from meva.video.camera import fit_weak_perspective
-from meva.video.dataset import VideoDatasetPart, VideoSequence, mixed_training_loader, video_split
+from meva.video.dataset import (
+    VideoDatasetPart,
+    VideoSequence,
+    collate_windows,
+    mixed_training_set,
+    video_split,
+)
 
 __all__ = [
     "MODEL_FILE",
@@ -293,28 +299,33 @@ class _VideoData(lightning.LightningDataModule):
         self.iters, self.seed, self.tail, self.workers = iters, seed, tail, workers
         self.motion = motion
 
+    def _loader(self, dataset: Any, **options: Any) -> DataLoader:
+        # A private generator: creating the iterator draws its base seed from it, not from
+        # torch's global RNG, so where Lightning builds loaders cannot shift the dropout draws
+        # (which a resumed run restores from the checkpoint).
+        generator = torch.Generator().manual_seed(self.seed)
+        return DataLoader(dataset, num_workers=self.workers, generator=generator,
+                          persistent_workers=False, **options)  # fmt: skip
+
     def train_dataloader(self) -> Any:
         # Called every epoch (reload_dataloaders_every_n_epochs=1), also after a resume, so an
         # epoch's batches depend only on (seed, epoch).
         epoch = self.trainer.current_epoch if self.trainer is not None else 0
-        loader = mixed_training_loader(self.train_parts, self.seqlen, self.batch_size,
-                                       self.ratio_2d, self.iters, self.seed, self.tail,
-                                       self.workers)  # fmt: skip
-        loader.batch_sampler.set_epoch(epoch)
+        dataset, sampler = mixed_training_set(
+            self.train_parts, self.seqlen, self.batch_size, self.ratio_2d, self.iters, self.seed,
+            self.tail,
+        )  # fmt: skip
+        sampler.set_epoch(epoch)
+        loader = self._loader(dataset, batch_sampler=sampler, collate_fn=collate_windows)
         if self.motion is None:
             return loader
         self.motion.set_epoch(epoch)
-        motion = DataLoader(
-            self.motion,
-            batch_size=self.batch_size,
-            shuffle=False,
-            collate_fn=_MotionWindowCollate(),
-            num_workers=self.workers,
-        )
+        motion = self._loader(self.motion, batch_size=self.batch_size, shuffle=False,
+                              collate_fn=_MotionWindowCollate())  # fmt: skip
         return {"video": loader, "motion": motion}
 
     def val_dataloader(self) -> DataLoader:
-        return DataLoader(self.val, batch_size=None, shuffle=False)
+        return self._loader(self.val, batch_size=None, shuffle=False)
 
 
 def _motion_windows(cfg: DictConfig, seqlen: int, epoch_size: int) -> Any:
@@ -408,10 +419,16 @@ def _trainer(cfg: DictConfig, out_dir: Path, training: Mapping[str, Any]) -> lig
             f"trainer: {clash} are set by the video stage from model.training; remove them from "
             "the trainer config"
         )
+    folder = out_dir / "checkpoints"
+    # Two callbacks: Lightning 2.6 writes `save_last` only when the monitored checkpoint was
+    # saved in the same step, so a run whose last validation did not improve would resume from
+    # an older "last". The second callback (no monitor) always keeps the latest state.
     callbacks: list[lightning.Callback] = [
-        ModelCheckpoint(dirpath=out_dir / "checkpoints", filename="best", monitor="val/pa_mpjpe",
-                        mode="min", save_top_k=1, save_last=True, auto_insert_metric_name=False,
+        ModelCheckpoint(dirpath=folder, filename="best", monitor="val/pa_mpjpe", mode="min",
+                        save_top_k=1, save_last=False, auto_insert_metric_name=False,
                         enable_version_counter=False),
+        ModelCheckpoint(dirpath=folder, filename="last", monitor=None, save_top_k=1,
+                        save_last=False, enable_version_counter=False),
     ]  # fmt: skip
     if trainer_cfg.get("enable_progress_bar", True):
         callbacks.append(TQDMProgressBar(refresh_rate=10))
@@ -523,7 +540,10 @@ def run_video_stage(
              training["iters_per_epoch"], training["batch_size"],
              "resuming from last.ckpt" if ckpt_path else "from scratch")  # fmt: skip
     data_seconds = time.perf_counter() - started
-    trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
+    with warnings.catch_warnings():
+        # A pretrained VAE is frozen in eval mode on purpose (MEVA.train keeps it there).
+        warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
+        trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
     train_seconds = time.perf_counter() - started - data_seconds
 
     best = out_dir / "checkpoints" / "best.ckpt"
@@ -536,7 +556,7 @@ def run_video_stage(
     _export(module, cfg, vae_cfg, feature_dim, out_dir / MODEL_FILE, selected)
     val = evaluate_sequences(model, val_sequences, validation_protocol(seqlen),
                              training["eval_chunk_size"])  # fmt: skip
-    frames = int(trainer.global_step) * training["batch_size"] * seqlen
+    frames = module.batches_this_session * training["batch_size"] * seqlen
     metrics = {
         "model": model_cfg["name"],
         "selected": selected,
@@ -544,6 +564,7 @@ def run_video_stage(
         "val": val["metrics"],
         "val_card": val["card"],
         "global_step": int(trainer.global_step),
+        "epochs": int(trainer.current_epoch),
         "trainable_parameters": int(trainable),
         "feature_dim": int(feature_dim),
         "data_seconds": data_seconds,

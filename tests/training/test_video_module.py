@@ -1,0 +1,84 @@
+"""Sequence-level prediction (all windows batched, stitched) and the optimiser's parameter set."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from meva.evaluation.filters import make_filter
+from meva.evaluation.protocol import Protocol
+from meva.geometry.body import BodyModel
+from meva.geometry.rotations import rot6d_to_rotmat
+from meva.models.meva import build_meva
+from meva.models.vae import MotionVAE
+from meva.models.vibe import build_vibe
+from meva.training.video_losses import VideoLoss
+from meva.training.video_module import VideoLitModule, predict_sequence, sequence_outputs
+
+D, W = 12, 10
+ENC = {"hidden_size": 8, "num_layers": 2, "bidirectional": True, "activation": "tanh",
+       "linear": True, "residual": True}  # fmt: skip
+EMO = {**ENC, "hidden_size": 6, "residual": False, "pooling": "mean"}
+MRR = {"hidden_dim": 16, "n_iter": 3, "dropout": 0.5, "activation": "none", "head_gain": 0.01}
+
+
+@pytest.fixture(scope="module")
+def body() -> BodyModel:
+    return BodyModel.builtin()
+
+
+def _meva(body):
+    torch.manual_seed(0)
+    vae = MotionVAE(window=W, latent_dim=5, encoder_hidden=8, decoder_hidden=8, mlp_hidden=[8],
+                    init_mlp_hidden=[8])  # fmt: skip
+    return build_meva(D, vae, body, W, True, True, True, ENC, EMO, MRR).eval()
+
+
+def test_predict_sequence_batches_windows_like_one_window_at_a_time(body) -> None:
+    model = _meva(body)
+    features = torch.randn(37, D, generator=torch.Generator().manual_seed(3))
+    batched = predict_sequence(model, features, W, 0, "none", chunk_size=2)
+    # seam none: windows at 0, 10, 20 and the end-aligned 27; each frame from one window.
+    with torch.no_grad():
+        pieces = [model(features[s : s + W][None], with_smpl24=False)["pose_6d"][0]
+                  for s in (0, 10, 20, 27)]  # fmt: skip
+    expected = torch.cat([pieces[0], pieces[1], pieces[2], pieces[3][3:]])
+    torch.testing.assert_close(batched["pose_6d"], expected, rtol=1e-5, atol=1e-6)
+    assert batched["shape"].shape == (37, 10) and batched["cam"].shape == (37, 3)
+    short = predict_sequence(model, features[:4], W, 0, "none", chunk_size=2)  # padded, cropped
+    assert short["pose_6d"].shape == (4, 144)
+
+
+def test_sequence_outputs_apply_the_post_filter_before_the_body(body) -> None:
+    model = _meva(body)
+    stitched = predict_sequence(model, torch.randn(25, D), W, 4, "cut", chunk_size=8)
+    plain = sequence_outputs(body, stitched)
+    torch.testing.assert_close(
+        plain["rotmat"], rot6d_to_rotmat(stitched["pose_6d"].reshape(25, 24, 6))
+    )
+    torch.testing.assert_close(plain["joints3d"], body.common14(plain["rotmat"], stitched["shape"]))
+    smoothed = sequence_outputs(body, stitched, make_filter("average"))
+    torch.testing.assert_close(smoothed["rotmat"], make_filter("average")(plain["rotmat"]))
+    assert not torch.allclose(smoothed["joints3d"], plain["joints3d"])
+    assert sequence_outputs(body, stitched, with_vertices=True)["vertices"].shape[:2] == (25, 3504)
+
+
+def test_optimiser_holds_exactly_the_trainable_parameters(body) -> None:
+    model = _meva(body)
+    module = VideoLitModule(model, VideoLoss(), Protocol(window=W, overlap=0, seam="none"))
+    opt = module.configure_optimizers()["optimizer"]
+    in_opt = {id(p) for group in opt.param_groups for p in group["params"]}
+    trainable = {id(p) for p in model.parameters() if p.requires_grad}
+    assert in_opt == trainable
+    assert not any(id(p) in in_opt for p in model.vae.parameters())
+    vibe = build_vibe(D, body, 8, {**ENC, "bidirectional": False, "activation": "relu"}, MRR,
+                      {"enabled": True, "hidden_size": 8, "num_layers": 1, "attention_size": 8,
+                       "attention_layers": 1, "attention_dropout": 0.0})  # fmt: skip
+    vibe_module = VideoLitModule(vibe, VideoLoss(), Protocol(window=8, overlap=0, seam="none"))
+    assert not vibe_module.automatic_optimization
+    (gen, disc), _ = vibe_module.configure_optimizers()
+    disc_ids = {id(p) for p in vibe.discriminator.parameters()}
+    assert {id(p) for g in disc.param_groups for p in g["params"]} == disc_ids
+    assert not disc_ids & {id(p) for g in gen.param_groups for p in g["params"]}
+    with pytest.raises(ValueError, match="lr_factor"):
+        VideoLitModule(model, VideoLoss(), Protocol(window=W, overlap=0), lr_factor=2.0)

@@ -191,3 +191,35 @@ def test_subjects_are_disjoint_across_splits_of_the_motion_corpus(body, tmp_path
     assert not subjects["train"] & subjects["val"] and not subjects["train"] & subjects["test"]
     assert not subjects["val"] & subjects["test"]
     assert not shapes["train"] & shapes["test"] and not shapes["val"] & shapes["test"]
+
+
+DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
+
+
+@pytest.mark.data
+def test_real_cmu_mocap_clip_films_with_consistent_labels(body):
+    path = DATA / "cmu_mocap" / "train" / "02_01.bvh"
+    if not path.is_file():
+        pytest.skip(f"real data not found: {path} (../shared/data is absent in a fresh clone)")
+    from meva.motion.bvh import load_bvh
+
+    clip = load_bvh(path)
+    config = _config()
+    frames = min(clip.num_frames, 120)
+    out = film_clip(
+        clip,
+        0,
+        frames,
+        synthetic.subject_betas(clip.subject, 0, 1.0),
+        config.flavours["wild"],
+        "3d",
+        body,
+        config.make_backbone(),
+        config.bbox_scale,
+        np.random.default_rng(0),
+    )
+    pose = torch.from_numpy(out["pose"].reshape(frames, 24, 3))
+    joints = body.common14(pose, torch.from_numpy(out["betas"]), torch.from_numpy(out["trans"]))
+    np.testing.assert_allclose(joints.numpy(), out["joints3d"], atol=1e-5)
+    assert out["joints3d"][..., 2].min() > 1.0  # the walking subject never nears the lens
+    assert np.isfinite(out["features"]).all()

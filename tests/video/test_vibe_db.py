@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -216,3 +217,29 @@ def test_vibe_split_windows_each_dataset_at_its_stride(tmp_path):
     assert (sampler.num_2d, sampler.num_3d) == (5, 3)
     batch = next(iter(torch.utils.data.DataLoader(dataset, batch_sampler=sampler)))
     assert torch.all(batch["w_3d"][:4] == 0) and torch.all(batch["w_3d"][4:] == 1)
+
+
+def test_the_config_groups_compose_and_build(tmp_path):
+    from hydra import compose, initialize_config_dir
+
+    from meva.video.dataset import video_split
+    from meva.video.synthetic import SyntheticVideoConfig
+
+    conf = Path(__file__).resolve().parents[2] / "conf"
+    write_vibe_db(
+        tmp_path / "mpii3d_test_db.pt",
+        {
+            "vid_name": np.array(["TS1"] * 100),
+            "features": np.zeros((100, 8), np.float32),
+            "joints2D": np.ones((100, 49, 3)),
+            "joints3D": np.zeros((100, 49, 3)),
+            "bbox": np.tile([100.0, 100, 50, 50], (100, 1)),
+        },
+    )
+    with initialize_config_dir(config_dir=str(conf), version_base=None):
+        cfg = compose("config", overrides=["video=vibe_db", f"video.db_dir={tmp_path}"])
+        synthetic_cfg = compose("config").video
+    parts = video_split(cfg, "val")
+    assert list(parts) == ["mpii3d"] and parts["mpii3d"].sequences[0].num_frames == 100
+    config = SyntheticVideoConfig.from_cfg(synthetic_cfg)
+    assert set(config.splits) == {"train", "val", "test"} and config.data_2d_ratio == 0.6

@@ -443,6 +443,21 @@ class _Planned:
     frames: int
 
 
+def _array_specs(feature_dim: int) -> dict[str, tuple[tuple[int, ...], type]]:
+    """Per-frame shape and dtype of every cached array."""
+    return {
+        "features": ((feature_dim,), np.float32),
+        "kp2d": ((NUM_KEYPOINTS, 3), np.float32),
+        "bbox": ((4,), np.float32),
+        "occluded": ((NUM_KEYPOINTS,), np.bool_),
+        "joints3d": ((NUM_KEYPOINTS, 3), np.float32),
+        "joints3d_smpl24": ((24, 3), np.float32),
+        "pose": ((72,), np.float32),
+        "betas": ((10,), np.float32),
+        "trans": ((3,), np.float32),
+    }
+
+
 def _canonical(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
 
@@ -519,89 +534,75 @@ class SyntheticVideo:
             for c in clips
         ]
 
-    def _generate(self, split: str, folder: Path) -> None:
+    def _film_planned(
+        self, split: str, planned: _Planned, clip: MotionClip
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Film one planned sequence; returns its arrays and its ``index.json`` entry."""
         cfg = self.config
-        clips = self._clips(split)
-        plan = self._plan(split, clips)
-        total = sum(p.frames for p in plan)
+        spec = cfg.splits[split][planned.dataset]
+        betas = (
+            clip.betas.astype(np.float32)
+            if clip.betas is not None
+            else subject_betas(clip.subject, cfg.seed, cfg.betas_std)
+        )
+        seed = [cfg.seed, _stable_int("film", split, planned.dataset), planned.index]
         if self._backbone is None:
             self._backbone = cfg.make_backbone()
+        filmed = film_clip(
+            clip, planned.start, planned.frames, betas, cfg.flavours[spec.flavour], spec.kind,
+            self.body, self._backbone, cfg.bbox_scale, np.random.default_rng(seed),
+        )  # fmt: skip
+        entry = {
+            "name": f"{planned.index:04d}_{clip.subject}_{clip.name}",
+            "dataset": planned.dataset,
+            "subject": clip.subject,
+            "clip": clip.name,
+            "clip_start": planned.start,
+            "has_3d": spec.kind == "3d",
+        }
+        return filmed, entry
+
+    def _write(
+        self, split: str, folder: Path, clips: list[MotionClip], plan: list[_Planned]
+    ) -> None:
+        """Film every planned sequence straight into ``.npy`` memmaps under ``folder``."""
+        total = sum(p.frames for p in plan)
+        arrays = {
+            k: np.lib.format.open_memmap(folder / f"{k}.npy", "w+", dtype, (total, *shape))
+            for k, (shape, dtype) in _array_specs(self.config.feature_dim).items()
+        }
+        log.info(
+            "Filming split %r: %d sequences, %d frames <video.feature_dim=%d>",
+            split, len(plan), total, self.config.feature_dim,
+        )  # fmt: skip
+        index, offset = [], 0
+        for planned in tqdm(plan, desc=f"video {split}", unit="seq", disable=None):
+            filmed, entry = self._film_planned(split, planned, clips[planned.clip])
+            stop = offset + planned.frames
+            for key, value in filmed.items():
+                arrays[key][offset:stop] = value
+            index.append({**entry, "start": offset, "stop": stop})
+            offset = stop
+        for array in arrays.values():
+            array.flush()
+        (folder / "index.json").write_text(json.dumps({"sequences": index}, indent=1))
+
+    def _generate(self, split: str, folder: Path) -> None:
+        """Generate ``split`` into a temporary folder and rename it into place (atomic)."""
+        clips = self._clips(split)
+        plan = self._plan(split, clips)
         folder.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{split}-", dir=folder.parent))
-        shapes = {
-            "features": ((cfg.feature_dim,), np.float32),
-            "kp2d": ((NUM_KEYPOINTS, 3), np.float32),
-            "bbox": ((4,), np.float32),
-            "occluded": ((NUM_KEYPOINTS,), np.bool_),
-            "joints3d": ((NUM_KEYPOINTS, 3), np.float32),
-            "joints3d_smpl24": ((24, 3), np.float32),
-            "pose": ((72,), np.float32),
-            "betas": ((10,), np.float32),
-            "trans": ((3,), np.float32),
-        }
         try:
-            arrays = {
-                k: np.lib.format.open_memmap(tmp / f"{k}.npy", "w+", dtype, (total, *shape))
-                for k, (shape, dtype) in shapes.items()
-            }
-            index, offset = [], 0
-            log.info(
-                "Filming split %r: %d sequences, %d frames <video.feature_dim=%d> into %s",
-                split,
-                len(plan),
-                total,
-                cfg.feature_dim,
-                folder,
-            )
-            for p in tqdm(plan, desc=f"video {split}", unit="seq", disable=None):
-                spec = cfg.splits[split][p.dataset]
-                clip = clips[p.clip]
-                betas = (
-                    clip.betas.astype(np.float32)
-                    if clip.betas is not None
-                    else subject_betas(clip.subject, cfg.seed, cfg.betas_std)
-                )
-                rng = np.random.default_rng(
-                    [cfg.seed, _stable_int("film", split, p.dataset), p.index]
-                )
-                filmed = film_clip(
-                    clip,
-                    p.start,
-                    p.frames,
-                    betas,
-                    cfg.flavours[spec.flavour],
-                    spec.kind,
-                    self.body,
-                    self._backbone,
-                    cfg.bbox_scale,
-                    rng,
-                )
-                stop = offset + p.frames
-                for k, v in filmed.items():
-                    arrays[k][offset:stop] = v
-                index.append(
-                    {
-                        "name": f"{p.index:04d}_{clip.subject}_{clip.name}",
-                        "dataset": p.dataset,
-                        "subject": clip.subject,
-                        "clip": clip.name,
-                        "start": offset,
-                        "stop": stop,
-                        "clip_start": p.start,
-                        "has_3d": spec.kind == "3d",
-                    }
-                )
-                offset = stop
-            for array in arrays.values():
-                array.flush()
-            del arrays
-            (tmp / "index.json").write_text(json.dumps({"sequences": index}, indent=1))
+            self._write(split, tmp, clips, plan)
             try:
                 os.rename(tmp, folder)
             except OSError:
                 if not (folder / "index.json").is_file():
                     raise
                 log.info("Split %r was generated concurrently; using %s", split, folder)
+            else:
+                log.info("Cached split %r in %s", split, folder)
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)

@@ -541,10 +541,11 @@ def synthetic_corpus(
     with tqdm(
         total=len(styles) * clips_per_subject, desc=f"synthetic {split}", disable=None, leave=False
     ) as bar:
-        for style in styles:
+        for index, style in enumerate(styles):
             rig = BodyRig.from_body(body, style.betas)
+            # The subject's clips: a stream of its own, apart from the one that drew its style.
             rng = np.random.default_rng(
-                np.random.SeedSequence([seed, _split_code(split), int(style.subject[-3:]), 1])
+                np.random.SeedSequence([seed, _split_code(split), index, 1])
             )
             order: list[str] = []
             for c in range(clips_per_subject):

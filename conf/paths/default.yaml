@@ -1,6 +1,7 @@
-# Every path the suite uses. Relative paths resolve against the project root (the folder that
-# holds conf/), never against the current working directory.
-root_dir: ${hydra:runtime.cwd}
+# Every path the suite uses. The project root defaults to the working directory (start
+# `python src/run.py` from the project root) and can be pinned with MEVA_ROOT. It is not taken
+# from Hydra's runtime: sweep folders are resolved before Hydra's runtime config exists.
+root_dir: ${oc.env:MEVA_ROOT,.}
 # Real data (CMU BVH, AMASS, VIBE databases, SMPL files). Override with MEVA_DATA_ROOT.
 data_dir: ${oc.env:MEVA_DATA_ROOT,${paths.root_dir}/../shared/data}
 # Run store: runs/<stage>/<key>/ (git-ignored).

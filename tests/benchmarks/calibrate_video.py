@@ -1,14 +1,15 @@
 """Calibration of the simulated video benchmark: does a frame-wise model jitter, and by how much?
 
 Trains a frame-wise baseline — an MLP from one frame's features to the SMPL pose (6D) and shape,
-joints through the body model — on the 3D datasets of the ``train`` split for a fixed time
-budget, then evaluates it on the ``test`` split's flavours, raw and after a centred 5-frame moving
-average of its joints. The benchmark is calibrated when, on ``wild``, the raw ACC-ERR is at least
-3× the smoothed one (per-frame evidence noise makes a frame-wise model jitter) while MPJPE stays
-in 40–150 mm (room left for temporal models). MPJPE is also reported on the frames with an
-occluded limb and on the others, since occlusion of one limb barely moves the headline number.
+joints through the body model — on the 3D datasets of the ``train`` split for a fixed number of
+steps (about 1–2 minutes on one CPU thread; deterministic for a seed), then evaluates it on the
+``test`` split's flavours, raw and after a centred 5-frame moving average of its joints. The
+benchmark is calibrated when, on ``wild``, the raw ACC-ERR is at least 3× the smoothed one
+(per-frame evidence noise makes a frame-wise model jitter) while MPJPE stays in 40–150 mm (room
+left for temporal models). MPJPE is also reported on the frames with an occluded limb and on the
+others, since occlusion of one limb barely moves the headline number.
 
-    python tests/benchmarks/calibrate_video.py [--seconds 90] [hydra overrides ...]
+    python tests/benchmarks/calibrate_video.py [--steps 1500] [hydra overrides ...]
     python tests/benchmarks/calibrate_video.py video.feature_dim=2048   # the paper's D
 
 Prints the figures (docs/video.md quotes them) and exits non-zero when a criterion fails.
@@ -81,14 +82,21 @@ def _centred(joints: torch.Tensor) -> torch.Tensor:
 
 
 def train(
-    model: FrameRegressor, body: BodyModel, data: dict, seconds: float, seed: int, lr: float
-) -> int:
-    """Adam on rotation-matrix MSE + pelvis-centred common-14 joint MSE; returns the step count."""
+    model: FrameRegressor,
+    body: BodyModel,
+    data: dict,
+    steps: int,
+    max_seconds: float,
+    seed: int,
+    lr: float,
+) -> tuple[int, float]:
+    """Adam on rotation-matrix MSE + pelvis-centred common-14 joint MSE, batches of 256 frames,
+    for ``steps`` steps (or until ``max_seconds``); returns (steps done, seconds)."""
     gen = torch.Generator().manual_seed(seed)
     optimiser = torch.optim.Adam(model.parameters(), lr=lr)
     n = data["features"].shape[0]
     start, step = time.perf_counter(), 0
-    while time.perf_counter() - start < seconds:
+    while step < steps and time.perf_counter() - start < max_seconds:
         idx = torch.randint(0, n, (256,), generator=gen)
         rot6d, betas = model(data["features"][idx])
         rot = rot6d_to_rotmat(rot6d)
@@ -104,7 +112,7 @@ def train(
         step += 1
         if step % 500 == 0:
             log.info("step %d loss %.4f (%.0f s)", step, loss.item(), time.perf_counter() - start)
-    return step
+    return step, time.perf_counter() - start
 
 
 def moving_average(joints: np.ndarray, frames: int) -> np.ndarray:
@@ -151,7 +159,8 @@ def evaluate(model: FrameRegressor, body: BodyModel, sequences: list[VideoSequen
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seconds", type=float, default=90.0, help="training time budget")
+    parser.add_argument("--steps", type=int, default=1500, help="training steps (256 frames)")
+    parser.add_argument("--max-seconds", type=float, default=600.0, help="time cap on training")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     parser.add_argument("--lr", type=float, default=1e-3)
@@ -168,19 +177,13 @@ def main() -> int:
     sequences = [s for p in train_parts.values() if p.has_3d for s in p.sequences]
     data = _stack(sequences)
     model = FrameRegressor(data["features"].shape[1])
-    t0 = time.perf_counter()
-    steps = train(model, body, data, args.seconds, args.seed, args.lr)
-    log.info(
-        "trained %d steps on %d frames in %.0f s",
-        steps,
-        data["features"].shape[0],
-        time.perf_counter() - t0,
-    )
+    steps, seconds = train(model, body, data, args.steps, args.max_seconds, args.seed, args.lr)
+    log.info("trained %d steps on %d frames in %.0f s", steps, data["features"].shape[0], seconds)
     model.eval()
     test_parts = video_split(cfg, "test")
     ok = True
     print(
-        f"\nFrame-wise MLP, D={cfg.video.feature_dim}, {steps} steps ({args.seconds:.0f} s), "
+        f"\nFrame-wise MLP, D={cfg.video.feature_dim}, {steps} steps ({seconds:.0f} s), "
         f"test split; mm, ACC-ERR mm/frame²"
     )
     header = (

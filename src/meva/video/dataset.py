@@ -180,12 +180,13 @@ def plan_training_windows(
 
 
 def _take(array: np.ndarray, start: int, stop: int, length: int) -> np.ndarray:
-    """Frames [start, stop) of ``array`` as a new float32/bool array, edge-padded to ``length``."""
-    out = np.asarray(array[start:stop])
+    """Frames [start, stop) of ``array`` copied into a new writable array, edge-padded to
+    ``length`` (a copy, so items never alias a read-only memory-mapped cache)."""
+    out = np.array(array[start:stop])
     if out.shape[0] < length:
         pad = np.repeat(out[-1:], length - out.shape[0], axis=0)
         out = np.concatenate([out, pad], axis=0)
-    return np.ascontiguousarray(out)
+    return out
 
 
 class WindowDataset(Dataset):

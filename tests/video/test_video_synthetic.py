@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import toy_clip
 from omegaconf import OmegaConf
+from video_fixtures import toy_clip
 
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import aa_to_rotmat

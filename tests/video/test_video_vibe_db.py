@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import write_vibe_db
+from video_fixtures import write_vibe_db
 
 from meva.safe_pickle import UnsafePickleError
 from meva.video.dataset import mixed_training_set

@@ -7,8 +7,8 @@ import os
 import numpy as np
 import pytest
 import torch
-from conftest import write_py2_pickle
 from scipy.spatial.transform import Rotation
+from video_fixtures import write_py2_pickle
 
 from meva.geometry.body import BodyModel
 from meva.safe_pickle import UnsafePickleError

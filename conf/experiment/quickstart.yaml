@@ -3,3 +3,33 @@
 body_demo:
   frames: 10000
   seed: 0
+
+# The motion VAE at quickstart sizes (docs/vae.md explains each lever and what it measured).
+vae:
+  model:
+    window: 30
+    latent_dim: 64
+    encoder_hidden: 256
+    decoder_hidden: 256
+    mlp_hidden: [256]
+    init_mlp_hidden: [256]
+    delta_decoding: true
+    normalize: true
+  loss:
+    kld_weight: 0.01
+    kl_warmup_steps: 300
+  optim:
+    lr: 3.0e-3
+  schedule:
+    interval: step
+    constant: 1000
+    total: 2000
+  train:
+    batch_size: 64
+    epoch_size: 6400
+    max_epochs: 1000
+    max_steps: 2000
+    check_val_every_n_epoch: 2
+    val_windows: 256
+  eval:
+    pca_windows: 4096

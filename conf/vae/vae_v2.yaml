@@ -15,6 +15,7 @@ model:
   # 144 dimensions with training statistics.
   delta_decoding: false
   normalize: false
+  decoder_initial_hidden: zeros  # zeros (the original) | latent (h_0 = tanh(W z + b))
 loss:
   recon_weight: 1.0  # summed squared error / B
   root_weight: 20.0  # + root 6D squared error / B (root total weight 21)

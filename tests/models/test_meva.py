@@ -274,3 +274,21 @@ def test_paper_sizes_match_the_reference_parameter_counts(body) -> None:
     assert millions(model.regressor) == 3.47
     trainable = sum(p.numel() for p in model.parameters() if p.requires_grad)
     assert round(trainable / 1e6, 1) == 58.7
+
+
+@pytest.mark.parametrize("bidirectional", [True, False])
+def test_fused_training_path_equals_nn_gru(bidirectional) -> None:
+    torch.manual_seed(0)
+    enc = TemporalEncoder(D, D, hidden_size=5, num_layers=2, bidirectional=bidirectional).double()
+    x = torch.randn(3, 7, D, dtype=torch.float64, requires_grad=True)
+    fused = enc(x)  # gradients enabled: the fused scan
+    with torch.no_grad():
+        reference = enc(x)  # nn.GRU
+    torch.testing.assert_close(fused, reference, rtol=1e-10, atol=1e-12)
+    weights = torch.randn_like(fused)
+    grads = torch.autograd.grad((fused * weights).sum(), [x, *enc.gru.parameters()])
+    y, _ = enc.gru(x.transpose(0, 1))  # autograd through nn.GRU itself
+    out = enc.linear(enc.activation(y)).transpose(0, 1) + x
+    expected = torch.autograd.grad((out * weights).sum(), [x, *enc.gru.parameters()])
+    for got, want in zip(grads, expected, strict=True):
+        torch.testing.assert_close(got, want, rtol=1e-9, atol=1e-11)

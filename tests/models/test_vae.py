@@ -30,7 +30,10 @@ def _reference_forward(model: MotionVAE, x: torch.Tensor, z: torch.Tensor) -> tu
     mu, logvar = model.mu_head(h), model.logvar_head(h)
     given = model.initial_frame == "given"
     prev = xm[0] if given else model.init_pose_out(model.init_pose_mlp(z))
-    hidden = x.new_zeros(x.shape[0], model.decoder_cell.hidden_size)
+    if model.decoder_initial_hidden == "latent":
+        hidden = torch.tanh(model.decoder_init_hidden(z))
+    else:
+        hidden = x.new_zeros(x.shape[0], model.decoder_cell.hidden_size)
     frames = []
     for _ in range(x.shape[1]):
         hidden = model.decoder_cell(torch.cat([prev, z], dim=1), hidden)
@@ -48,11 +51,15 @@ def _tiny(**overrides) -> MotionVAE:
     return MotionVAE(**args).double()
 
 
-@pytest.mark.parametrize("initial_frame", ["given", "predicted"])
-@pytest.mark.parametrize("delta", [False, True])
-@pytest.mark.parametrize("normalize", [False, True])
-def test_matches_plain_reference_values_and_gradients(initial_frame, delta, normalize) -> None:
-    model = _tiny(initial_frame=initial_frame, delta_decoding=delta, normalize=normalize)
+@pytest.mark.parametrize(
+    ("initial_frame", "delta", "normalize", "hidden"),
+    [("given", False, False, "zeros"), ("predicted", False, False, "zeros"),
+     ("given", True, True, "latent"), ("predicted", True, False, "latent"),
+     ("predicted", False, True, "zeros"), ("predicted", True, True, "latent")],
+)  # fmt: skip
+def test_matches_plain_reference_values_and_gradients(initial_frame, delta, normalize, hidden):
+    model = _tiny(initial_frame=initial_frame, delta_decoding=delta, normalize=normalize,
+                  decoder_initial_hidden=hidden)  # fmt: skip
     if normalize:
         model.set_normalization(torch.linspace(-0.5, 0.5, 12), torch.linspace(0.2, 2.0, 12))
     x = torch.randn(3, 7, 12, dtype=torch.float64)
@@ -85,10 +92,11 @@ def test_fused_functions_pass_gradcheck() -> None:
     assert torch.autograd.gradcheck(_GRUScan.apply, (gi, w_hh, b_hh))
 
     B, P, H, K = 2, 3, 4, 5
-    args = (rnd(B, P), rnd(B, 3 * H), rnd(3 * H, P), rnd(3 * H, H), rnd(3 * H), rnd(P, K), rnd(P))
+    args = (rnd(B, P), rnd(B, 3 * H), rnd(B, H), rnd(3 * H, P), rnd(3 * H, H), rnd(3 * H),
+            rnd(P, K), rnd(P))  # fmt: skip
     mlp = (rnd(6, H), rnd(6), rnd(K, 6), rnd(K))
     for delta in (False, True):
-        fn = lambda *a, d=delta: _AutoregressiveDecode.apply(*a[:7], 6, d, *a[7:])  # noqa: E731
+        fn = lambda *a, d=delta: _AutoregressiveDecode.apply(*a[:8], 6, d, *a[8:])  # noqa: E731
         assert torch.autograd.gradcheck(fn, (*args, *mlp))
 
 
@@ -124,5 +132,7 @@ def test_bad_constructor_arguments_are_named() -> None:
         MotionVAE(encoder_hidden=511)
     with pytest.raises(ValueError, match="latent_dim"):
         MotionVAE(latent_dim=0)
+    with pytest.raises(ValueError, match="decoder_initial_hidden"):
+        MotionVAE(decoder_initial_hidden="random")
     with pytest.raises(ValueError, match="set_normalization"):
         MotionVAE().set_normalization(torch.zeros(144), torch.zeros(144))

@@ -23,7 +23,9 @@ Optional levers (all off in the paper recipe; see ``docs/vae.md`` for what each 
 - ``delta_decoding``: each step outputs the change from the previous frame, x_t = x_{t−1} + Δ_t;
 - ``normalize``: the encoder and decoder work on per-dimension standardised poses
   ((x − mean) / std, buffers set from training windows by :meth:`MotionVAE.set_normalization`);
-  outputs are mapped back, so callers always see raw 6D.
+  outputs are mapped back, so callers always see raw 6D;
+- ``decoder_initial_hidden="latent"``: the decoder GRU starts from h_0 = tanh(W z + b) instead of
+  zeros.
 
 Speed: the encoder's input projection is one matrix product for all frames and both
 directions; both recurrences run in custom autograd functions that precompute the z part of the
@@ -45,6 +47,7 @@ __all__ = ["INITIAL_FRAME_MODES", "MotionVAE", "VAEOutput"]
 
 INITIAL_FRAME_MODES = ("given", "predicted")
 InitialFrame = Literal["given", "predicted"]
+INITIAL_HIDDEN_MODES = ("zeros", "latent")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -148,22 +151,23 @@ class _AutoregressiveDecode(torch.autograd.Function):
     """The decoder loop: GRU cell on [x_{t−1}, z] → MLP (tanh) → linear → x_t, for T steps.
 
     Inputs: x0 (B, P) the first previous pose; z_proj (B, 3H) = W_ih[:, P:] z + b_ih, computed
-    once per sequence; w_x (3H, P) = W_ih[:, :P]; w_hh (3H, H); b_hh (3H,); out_w (P, K);
-    out_b (P,); ``steps``; ``delta`` (x_t = x_{t−1} + out); then the MLP's (weight, bias) pairs.
+    once per sequence; h0 (B, H) the initial hidden state; w_x (3H, P) = W_ih[:, :P];
+    w_hh (3H, H); b_hh (3H,); out_w (P, K); out_b (P,); ``steps``; ``delta`` (x_t = x_{t−1} +
+    out); then the MLP's (weight, bias) pairs.
     Returns the poses (T, B, P).
     """
 
     @staticmethod
     def forward(
-        ctx: FunctionCtx, x0: torch.Tensor, z_proj: torch.Tensor, w_x: torch.Tensor,
-        w_hh: torch.Tensor, b_hh: torch.Tensor, out_w: torch.Tensor, out_b: torch.Tensor,
-        steps: int, delta: bool, *mlp: torch.Tensor,
+        ctx: FunctionCtx, x0: torch.Tensor, z_proj: torch.Tensor, h0: torch.Tensor,
+        w_x: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor, out_w: torch.Tensor,
+        out_b: torch.Tensor, steps: int, delta: bool, *mlp: torch.Tensor,
     ) -> torch.Tensor:  # fmt: skip
         B, P = x0.shape
         H = w_hh.shape[1]
         weights, biases = mlp[0::2], mlp[1::2]
         hs = x0.new_empty(steps + 1, B, H)
-        hs[0].zero_()
+        hs[0] = h0
         gh_all = x0.new_empty(steps, B, 3 * H)
         ru_all = x0.new_empty(steps, B, 2 * H)
         n_all = x0.new_empty(steps, B, H)
@@ -234,7 +238,7 @@ class _AutoregressiveDecode(torch.autograd.Function):
         x_prev = torch.cat([x0.unsqueeze(0), ys[:-1]], dim=0)
         d_w_x = _rows(g_gi).t() @ _rows(x_prev)
         d_z_proj = g_gi.sum(0)
-        return g_x, d_z_proj, d_w_x, d_w_hh, d_b_hh, d_out_w, d_out_b, None, None, *d_mlp
+        return g_x, d_z_proj, carry, d_w_x, d_w_hh, d_b_hh, d_out_w, d_out_b, None, None, *d_mlp
 
 
 # ----------------------------------------------------------------------------------------------
@@ -283,6 +287,8 @@ class MotionVAE(nn.Module):
         initial_frame: ``"given"`` (VAErec) or ``"predicted"`` (VAErecV2).
         delta_decoding: decode frame-to-frame changes instead of poses (a quickstart lever).
         normalize: work on per-dimension standardised poses (a quickstart lever).
+        decoder_initial_hidden: ``"zeros"`` (the original) or ``"latent"``: h_0 = tanh(W z + b),
+            so the decoder does not spend its first steps warming up (a quickstart lever).
     """
 
     def __init__(
@@ -297,11 +303,17 @@ class MotionVAE(nn.Module):
         initial_frame: InitialFrame = "predicted",
         delta_decoding: bool = False,
         normalize: bool = False,
+        decoder_initial_hidden: Literal["zeros", "latent"] = "zeros",
     ) -> None:
         super().__init__()
         if initial_frame not in INITIAL_FRAME_MODES:
             raise ValueError(
                 f"initial_frame: expected one of {INITIAL_FRAME_MODES}, got {initial_frame!r}"
+            )
+        if decoder_initial_hidden not in INITIAL_HIDDEN_MODES:
+            raise ValueError(
+                f"decoder_initial_hidden: expected one of {INITIAL_HIDDEN_MODES}, "
+                f"got {decoder_initial_hidden!r}"
             )
         mlp_hidden = tuple(_check_size("mlp_hidden[]", w) for w in mlp_hidden)
         init_mlp_hidden = tuple(_check_size("init_mlp_hidden[]", w) for w in init_mlp_hidden)
@@ -313,6 +325,7 @@ class MotionVAE(nn.Module):
         self.initial_frame = initial_frame
         self.delta_decoding = bool(delta_decoding)
         self.normalize = bool(normalize)
+        self.decoder_initial_hidden = decoder_initial_hidden
         enc = _check_size("encoder_hidden", encoder_hidden, even=True)
         dec = _check_size("decoder_hidden", decoder_hidden)
 
@@ -323,6 +336,8 @@ class MotionVAE(nn.Module):
         self.decoder_cell = nn.GRUCell(pose_dim + latent_dim, dec)
         self.decoder_mlp = _mlp(dec, mlp_hidden, nn.Tanh)
         self.decoder_out = nn.Linear(mlp_hidden[-1], pose_dim)
+        if decoder_initial_hidden == "latent":
+            self.decoder_init_hidden = nn.Linear(latent_dim, dec)
         if initial_frame == "predicted":
             if not init_mlp_hidden:
                 raise ValueError("init_mlp_hidden: expected at least one hidden size, got []")
@@ -416,8 +431,12 @@ class MotionVAE(nn.Module):
         z_proj = torch.addmm(cell.bias_ih, z, cell.weight_ih[:, P:].t())
         mlp = [p for layer in self.decoder_mlp if isinstance(layer, nn.Linear) for p in
                (layer.weight, layer.bias)]  # fmt: skip
+        if self.decoder_initial_hidden == "latent":
+            h0 = torch.tanh(self.decoder_init_hidden(z))
+        else:
+            h0 = z.new_zeros(z.shape[0], cell.hidden_size)
         ys = _AutoregressiveDecode.apply(
-            x0, z_proj, cell.weight_ih[:, :P], cell.weight_hh, cell.bias_hh,
+            x0, z_proj, h0, cell.weight_ih[:, :P], cell.weight_hh, cell.bias_hh,
             self.decoder_out.weight, self.decoder_out.bias, steps, self.delta_decoding, *mlp,
         )  # fmt: skip
         return self.from_model_space(ys.transpose(0, 1))

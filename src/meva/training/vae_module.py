@@ -38,7 +38,8 @@ log = logging.getLogger(__name__)
 __all__ = ["CurriculumStage", "LossWeights", "Schedule", "VAELitModule", "kl_divergence"]
 
 ARCH_KEYS = ("pose_dim", "latent_dim", "encoder_hidden", "decoder_hidden", "mlp_hidden",
-             "init_mlp_hidden", "initial_frame", "delta_decoding", "normalize")  # fmt: skip
+             "init_mlp_hidden", "initial_frame", "delta_decoding", "normalize",
+             "decoder_initial_hidden")  # fmt: skip
 
 
 def kl_divergence(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:

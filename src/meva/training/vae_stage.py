@@ -44,7 +44,11 @@ from meva.training.vae_eval import (
     format_table,
     held_out_windows,
 )
-from meva.training.vae_module import VAELitModule, check_checkpoint_architecture
+from meva.training.vae_module import (
+    VAELitModule,
+    check_checkpoint_architecture,
+    steps_per_epoch,
+)
 
 log = logging.getLogger(__name__)
 
@@ -83,10 +87,16 @@ def _sample_windows(dataset: MotionWindows, count: int) -> torch.Tensor:
 
 def _trainer(cfg: DictConfig, out_dir: Path, train_cfg: dict) -> lightning.Trainer:
     trainer_cfg = _plain(cfg.trainer)
+    steps = steps_per_epoch(int(train_cfg["epoch_size"]), int(train_cfg["batch_size"]))
     callbacks: list[lightning.Callback] = [
+        # best.ckpt: lowest validation metric. last.ckpt: written at the end of every epoch's
+        # last batch (Lightning resumes cleanly from a batch-end checkpoint, not from one taken
+        # inside validation).
         ModelCheckpoint(dirpath=out_dir, filename="best", monitor=train_cfg["monitor"],
-                        mode="min", save_top_k=1, save_last=True, auto_insert_metric_name=False,
+                        mode="min", save_top_k=1, auto_insert_metric_name=False,
                         enable_version_counter=False),
+        ModelCheckpoint(dirpath=out_dir, filename="last", every_n_train_steps=steps,
+                        save_top_k=1, monitor=None, enable_version_counter=False),
     ]  # fmt: skip
     if trainer_cfg.get("enable_progress_bar", True):
         refresh = max(1, int(train_cfg.get("progress_refresh", 10)))

@@ -1,5 +1,13 @@
 # @package _global_
-# The paper's sizes (for a GPU): python src/run.py experiment=paper
+# The paper's sizes (for a GPU): python src/run.py experiment=paper trainer=gpu
 body_demo:
   frames: 10000
   seed: 0
+
+# The motion VAE: conf/vae/vae_v2.yaml (or vae=vae_v1) already holds the paper's recipe exactly
+# (W 90, latent 512, GRU 512, MLP [1024, 512], loss 1 / 20 / 0.1, Adam 1e-4, clip 5, batch 512,
+# 500,000 windows per epoch, 1000 epochs with linear decay after 500). Only the evaluation's
+# PCA reference is sized here: 512 components need more than 512 training windows.
+vae:
+  eval:
+    pca_windows: 8192

@@ -179,25 +179,10 @@ def _evaluate(
     }  # fmt: skip
 
 
-def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any]:
-    """Train and evaluate the motion VAE ``cfg`` describes; returns the metrics (see module doc).
-
-    ``resume=True`` continues from ``out_dir/last.ckpt`` when it exists (after checking that it
-    is the same architecture); otherwise training starts from scratch.
-    """
-    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    vae = _plain(cfg.vae)
-    model_cfg, train_cfg, eval_cfg = vae["model"], vae["train"], vae["eval"]
-    window = int(model_cfg["window"])
-    lightning.seed_everything(int(cfg.seed), workers=True, verbose=False)
-    started = time.perf_counter()
-
-    last = out_dir / "last.ckpt"
-    if resume and last.is_file():
-        check_checkpoint_architecture(str(last), model_cfg)
-
+def _build_data(
+    cfg: DictConfig, window: int, train_cfg: dict, eval_cfg: dict
+) -> tuple[dict[str, list[MotionClip]], list[MotionClip], MotionWindows, torch.Tensor]:
+    """Corpus splits, augmented training clips, training windows and validation windows."""
     clips = _load_splits(cfg, eval_cfg["splits"])
     for split, split_clips in clips.items():
         _check_window_coverage(split_clips, window, f"motion={cfg.motion.name} split {split}")
@@ -210,32 +195,77 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
     val = held_out_windows(clips["val"], window, "val", seed=eval_cfg["root_seed"],
                            root_mode=eval_cfg["root_mode"],
                            max_windows=int(train_cfg["val_windows"]))  # fmt: skip
+    return clips, train_clips, train_windows, val.rot6d
 
-    module = VAELitModule(model=model_cfg, lr=vae["optim"]["lr"],
+
+def _build_module(vae: dict, train_windows: MotionWindows, init_from: str | None) -> VAELitModule:
+    """The LightningModule, with normalisation statistics, optionally initialised from a file."""
+    train_cfg = vae["train"]
+    module = VAELitModule(model=vae["model"], lr=vae["optim"]["lr"],
                           grad_clip_norm=vae["optim"]["grad_clip_norm"],
                           schedule=vae["schedule"], loss=vae["loss"],
                           window_curriculum=train_cfg["window_curriculum"])  # fmt: skip
     if module.vae.normalize:
         mean, std = _normalization(train_windows, float(train_cfg["normalize_min_std"]))
         module.vae.set_normalization(mean, std)
-    data = _WindowData(train_windows, val.rot6d, int(train_cfg["batch_size"]),
+    if init_from:
+        # Fine-tuning: weights and normalisation statistics come from the given checkpoint.
+        state = torch.load(init_from, map_location="cpu", weights_only=True)["state_dict"]
+        module.load_state_dict(state)
+        log.info("VAE initialised from <vae.train.init_from=%s>", init_from)
+    return module
+
+
+def _load_weights(module: VAELitModule, out_dir: Path) -> Path | None:
+    """Load best.ckpt (else last.ckpt) into ``module``; returns the file used."""
+    for name in ("best.ckpt", "last.ckpt"):
+        path = out_dir / name
+        if path.is_file():
+            state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
+            module.load_state_dict(state)
+            return path
+    return None
+
+
+def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any]:
+    """Train and evaluate the motion VAE ``cfg`` describes; returns the metrics (see module doc).
+
+    ``resume=True`` continues from ``out_dir/last.ckpt`` when it exists (after checking that it
+    is the same architecture); otherwise training starts from scratch, or from
+    ``vae.train.init_from``.
+    """
+    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    vae = _plain(cfg.vae)
+    model_cfg, train_cfg, eval_cfg = vae["model"], vae["train"], vae["eval"]
+    window = int(model_cfg["window"])
+    lightning.seed_everything(int(cfg.seed), workers=True, verbose=False)
+    started = time.perf_counter()
+
+    last = out_dir / "last.ckpt"
+    ckpt_path = str(last) if resume and last.is_file() else None
+    init_from = None if ckpt_path else train_cfg.get("init_from")
+    for path in (ckpt_path, init_from):  # fail before any data is loaded
+        if path:
+            check_checkpoint_architecture(str(path), model_cfg)
+
+    clips, train_clips, train_windows, val = _build_data(cfg, window, train_cfg, eval_cfg)
+    module = _build_module(vae, train_windows, init_from)
+    data = _WindowData(train_windows, val, int(train_cfg["batch_size"]),
                        int(train_cfg["num_workers"]))  # fmt: skip
     trainer = _trainer(cfg, out_dir, train_cfg)
-    ckpt_path = str(last) if resume and last.is_file() else None
     log.info("VAE <vae=%s> on %d training clips (%d frames), window %d, %s",
              vae["name"], len(train_clips), sum(c.num_frames for c in train_clips), window,
-             "resuming from last.ckpt" if ckpt_path else "from scratch")  # fmt: skip
+             "resuming from last.ckpt" if ckpt_path else
+             f"starting from {init_from}" if init_from else "from scratch")  # fmt: skip
     data_seconds = time.perf_counter() - started
     trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
     train_seconds = time.perf_counter() - started - data_seconds
 
-    best = out_dir / "best.ckpt"
-    chosen = best if best.is_file() else last
-    if chosen.is_file():
-        state = torch.load(chosen, map_location="cpu", weights_only=True)["state_dict"]
-        module.load_state_dict(state)
+    chosen = _load_weights(module, out_dir)
     metrics = _evaluate(module, cfg, clips, train_windows, eval_cfg)
-    metrics["checkpoint"] = chosen.name if chosen.is_file() else None
+    metrics["checkpoint"] = None if chosen is None else chosen.name
     metrics["data_seconds"] = data_seconds
     metrics["train_seconds"] = train_seconds
     metrics["eval_seconds"] = time.perf_counter() - started - data_seconds - train_seconds
@@ -244,8 +274,7 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
     table = format_table(metrics["splits"])
     (out_dir / "metrics.md").write_text(table + "\n")
     log.info("VAE reconstruction on held-out motion (%s):\n%s", out_dir, table)
-    first = metrics["splits"][eval_cfg["splits"][-1]]["vae"]
-    metrics["optimized_metric"] = first["mpjpe"]
+    metrics["optimized_metric"] = metrics["splits"][eval_cfg["splits"][-1]]["vae"]["mpjpe"]
     return metrics
 
 

@@ -1,0 +1,33 @@
+# The paper's figures rebuilt from eval artifacts (MEVA_REFERENCE Appendix B, last paragraph).
+# python src/report.py tables=none figures=all
+figures:
+  - id: supp_fig1_accel_seams
+    kind: accel_over_time
+    title: Supplementary Fig. 1 — acceleration error over time, window seams marked
+    caption: >-
+      Per-frame acceleration error of MEVA on the longest in-the-wild test sequence with
+      non-overlapping windows (the paper's scheme: dashed lines are the window seams, where the
+      error spikes) and with the original code's overlapping windows cut mid-overlap.
+    test_set: {synthetic: wild, vibe_db: 3dpw}
+    seed: 0
+    rows:
+      - id: meva_paper_windows
+        label: MEVA, non-overlapping windows (paper)
+        overrides: ["eval=paper"]
+      - id: meva_cut
+        label: MEVA, overlap 10, cut mid-overlap (original code)
+        overrides: []
+  - id: fig4_coarse_fine
+    kind: coarse_vs_fine
+    title: Fig. 4 — coarse VME motion and refined MRR motion
+    caption: >-
+      One joint's pelvis-relative trajectory on the longest in-the-wild test sequence: the
+      ground truth, MEVA's coarse motion decoded by the VAE (VME) and the motion after the
+      residual refinement (MRR), with their per-frame acceleration errors.
+    test_set: {synthetic: wild, vibe_db: 3dpw}
+    seed: 0
+    joint: rwrist
+    rows:
+      - id: meva
+        label: MEVA
+        overrides: []

@@ -1,0 +1,36 @@
+# Paper supplementary Table 2: the temporal window (MEVA_REFERENCE §8, Appendix B).
+# python src/report.py tables=supp_table2_window
+title: Supplementary Table 2 — temporal window
+caption: >-
+  VIBE trained and evaluated on 16-frame windows (its default) and on 90-frame windows, and MEVA
+  on the window of its VAE (90 frames at the paper's sizes). The "window" column is the
+  model.seqlen each row actually ran with: a size preset may shorten MEVA's window (it follows
+  the VAE's window).
+stage: eval
+seeds: [0, 1, 2]
+metrics:
+  - {id: mpjpe, label: MPJPE, unit: mm}
+  - {id: pa_mpjpe, label: PA-MPJPE, unit: mm}
+  - {id: accel_error, label: ACC-ERR, unit: mm/frame²}
+datasets:
+  - id: 3dpw
+    paper: 3DPW
+    ours: {synthetic: wild, vibe_db: 3dpw}
+config_columns:
+  window: model.seqlen
+rows:
+  - id: vibe_16
+    label: VIBE (w/o H3.6M SMPL) + 16 frames
+    overrides: ["+ablation=vibe"]
+    paper:
+      3DPW: {mpjpe: 91.9, pa_mpjpe: 57.6, accel_error: 25.4}
+  - id: vibe_90
+    label: VIBE (w/o H3.6M SMPL) + 90 frames
+    overrides: ["+ablation=vibe_90"]
+    paper:
+      3DPW: {mpjpe: 88.1, pa_mpjpe: 56.6, accel_error: 21.2}
+  - id: meva_90
+    label: MEVA (w/o H3.6M SMPL) + 90 frames
+    overrides: []
+    paper:
+      3DPW: {mpjpe: 86.9, pa_mpjpe: 54.7, accel_error: 11.6}

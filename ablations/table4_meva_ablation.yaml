@@ -1,0 +1,32 @@
+# Paper Table 4: ablation of MEVA (MEVA_REFERENCE §8, Appendix B).
+# python src/report.py tables=table4_meva_ablation
+title: Table 4 — ablation of MEVA
+caption: >-
+  MEVA with only its coarse VME output (no MRR refinement), MEVA whose VAE decoder is trained
+  from scratch with the rest instead of pretrained on motion capture, and MEVA.
+stage: eval
+seeds: [0, 1, 2]
+metrics:
+  - {id: mpjpe, label: MPJPE, unit: mm}
+  - {id: pa_mpjpe, label: PA-MPJPE, unit: mm}
+  - {id: accel_error, label: ACC-ERR, unit: mm/frame²}
+datasets:
+  - id: 3dpw
+    paper: 3DPW
+    ours: {synthetic: wild, vibe_db: 3dpw}
+rows:
+  - id: vme_only
+    label: MEVA-VME only
+    overrides: ["+ablation=vme_only"]
+    paper:
+      3DPW: {mpjpe: 118.1, pa_mpjpe: 73.7, accel_error: 15.4}
+  - id: no_pretrained_vae
+    label: MEVA-without using pretrained VAE
+    overrides: ["+ablation=no_pretrained_vae"]
+    paper:
+      3DPW: {mpjpe: 95.9, pa_mpjpe: 59.7, accel_error: 14.1}
+  - id: meva
+    label: MEVA
+    overrides: []
+    paper:
+      3DPW: {mpjpe: 86.9, pa_mpjpe: 54.7, accel_error: 11.6}

@@ -1,0 +1,241 @@
+"""The paper's figures, drawn from files the eval stage leaves in its artifacts.
+
+Each figure of ``ablations/figures.yaml`` has a ``kind`` whose builder knows which artifact file
+it reads. Until a run is done, or while the eval stage does not write that file, the figure is
+reported as not available with the reason (never drawn from anything else):
+
+- ``accel_over_time`` (supp. Fig. 1) reads ``per_frame.npz`` of each row's eval artifact: one
+  array per test set and sequence, ``"<test set>/<sequence>/accel_error"``, the per-term
+  acceleration error (T−2,) in the protocol's units, NaN where a term was dropped. The window
+  seams come from the artifact's own eval config (:func:`meva.evaluation.plan_windows`).
+- ``coarse_vs_fine`` (Fig. 4) reads ``coarse_fine.npz`` of MEVA's eval artifact:
+  ``"<test set>/<sequence>/gt_joints"``, ``".../vme_joints"`` and ``".../mrr_joints"``, each
+  (T, 14, 3) common-14 joints in metres (ground truth, the coarse VME output decoded by the VAE,
+  the refined MRR output).
+
+Both draw the longest sequence of the figure's test set. Drawing uses matplotlib's Agg canvas.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from meva.report.compose import RowIssue
+from meva.report.results import RunResult
+from meva.report.specs import FigureSpec
+
+__all__ = ["COARSE_FINE_FILE", "PER_FRAME_FILE", "FigureOutcome", "build_figure",
+           "plot_coarse_vs_fine"]  # fmt: skip
+
+log = logging.getLogger(__name__)
+
+PER_FRAME_FILE = "per_frame.npz"
+COARSE_FINE_FILE = "coarse_fine.npz"
+_COARSE_FINE_PARTS = ("gt_joints", "vme_joints", "mrr_joints")
+
+
+@dataclass(frozen=True)
+class FigureOutcome:
+    """A drawn figure (``path``) or the reason it is not available, and the keys it read."""
+
+    spec: FigureSpec
+    path: Path | None
+    reason: str
+    keys: tuple[str, ...] = ()
+    commands: tuple[str, ...] = ()
+
+    @property
+    def available(self) -> bool:
+        return self.path is not None
+
+
+class _UnavailableError(Exception):
+    """Raised inside a builder: the figure cannot be drawn, and why."""
+
+
+def _load_npz(result: RunResult, name: str) -> dict[str, np.ndarray]:
+    artifact_path = result.plan.runs_dir / "eval" / result.plan.key
+    path = artifact_path / name
+    if not path.is_file():
+        raise _UnavailableError(
+            f"the eval artifact {result.plan.key} has no {name}: the eval stage does not write "
+            "it yet (see docs/report.md, 'Figures', for the arrays it must hold)"
+        )
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: np.asarray(data[k]) for k in data.files}
+    except (OSError, ValueError) as error:
+        raise _UnavailableError(
+            f"{name} of eval artifact {result.plan.key} is unreadable: {error}"
+        ) from error
+
+
+def _sequences(arrays: Mapping[str, np.ndarray], test_set: str, part: str) -> dict[str, np.ndarray]:
+    """``sequence name → array`` of one test set from ``<test set>/<sequence>/<part>`` keys."""
+    prefix, suffix = f"{test_set}/", f"/{part}"
+    return {k[len(prefix) : -len(suffix)]: v for k, v in arrays.items()
+            if k.startswith(prefix) and k.endswith(suffix)}  # fmt: skip
+
+
+def _eval_config(result: RunResult) -> Mapping:
+    from meva.store import RunStore
+
+    document = RunStore(result.plan.runs_dir).artifact("eval", result.plan.key).read_config()
+    return document["config"]["eval"]
+
+
+def _accel_over_time(spec: FigureSpec, results: Sequence[RunResult], path: Path) -> Path:
+    from meva.evaluation.figures import plot_accel_error_over_time
+    from meva.evaluation.windows import plan_windows
+
+    test_set = _test_set(spec, results[0])
+    per_row = []
+    for result in results:
+        curves = _sequences(_load_npz(result, PER_FRAME_FILE), test_set, "accel_error")
+        if not curves:
+            raise _UnavailableError(
+                f"{PER_FRAME_FILE} of {result.plan.key} has no {test_set} curves"
+            )
+        per_row.append(curves)
+    common = set.intersection(*(set(c) for c in per_row))
+    if not common:
+        raise _UnavailableError(f"the rows' {PER_FRAME_FILE} files share no {test_set} sequence")
+    name = max(sorted(common), key=lambda s: per_row[0][s].size)
+    eval_cfg = _eval_config(results[0])
+    frames = per_row[0][name].size + 2
+    seams = plan_windows(frames, int(eval_cfg["window"]), int(eval_cfg["overlap"]),
+                         str(eval_cfg["seam"])).seams  # fmt: skip
+    labels = {r.plan.row_id: row.label for r in results for row in spec.rows
+              if row.id == r.plan.row_id}  # fmt: skip
+    curves = {labels[r.plan.row_id]: c[name] for r, c in zip(results, per_row, strict=True)}
+    units = str(eval_cfg.get("accel_units", "mm/frame^2")).replace("^2", "²")
+    title = f"{spec.title} ({test_set}/{name})"
+    return plot_accel_error_over_time(
+        curves, path, seams=seams, fps=float(eval_cfg["fps"]), units=units, title=title
+    )
+
+
+def plot_coarse_vs_fine(
+    gt: np.ndarray, vme: np.ndarray, mrr: np.ndarray, joint: int, path: Path, fps: float,
+    title: str, joint_name: str,
+) -> Path:  # fmt: skip
+    """Plot one joint's pelvis-relative trajectory (x, y, z, in mm) for the ground truth, the
+    coarse VME and the refined MRR motion, and both outputs' per-frame acceleration error.
+
+    ``gt``, ``vme``, ``mrr``: (T, 14, 3) common-14 joints in metres (T ≥ 3). Returns ``path``.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from meva.evaluation.metrics import accel_error_per_frame, align_by_pelvis
+
+    arrays = {"ground truth": gt, "VME (coarse)": vme, "MRR (refined)": mrr}
+    for label, array in arrays.items():
+        if array.ndim != 3 or array.shape[1:] != (14, 3) or array.shape != gt.shape:
+            raise ValueError(f"{label}: expected (T, 14, 3) like the ground truth {gt.shape}, "
+                             f"got {array.shape}")  # fmt: skip
+    if gt.shape[0] < 3:
+        raise ValueError(f"expected at least 3 frames, got {gt.shape[0]}")
+    t = np.arange(gt.shape[0]) / fps
+    fig = Figure(figsize=(9.0, 8.0), dpi=120)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(4, 1, sharex=True)
+    for label, array in arrays.items():
+        trajectory = align_by_pelvis(array)[:, joint] * 1000.0
+        for axis in range(3):
+            axes[axis].plot(t, trajectory[:, axis], linewidth=1.0, label=label)
+    for axis, name in enumerate("xyz"):
+        axes[axis].set_ylabel(f"{joint_name} {name} (mm)")
+        axes[axis].grid(True, alpha=0.3)
+    for label in ("VME (coarse)", "MRR (refined)"):
+        error = accel_error_per_frame(arrays[label], gt)
+        axes[3].plot(t[1:-1], error, linewidth=1.0, label=label)
+    axes[3].set_ylabel("accel. error (mm/frame²)")
+    axes[3].set_xlabel("time (s)")
+    axes[3].grid(True, alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize="small")
+    axes[3].legend(loc="upper right", fontsize="small")
+    axes[0].set_title(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, format="png")
+    log.info("Wrote %s", path)
+    return path
+
+
+def _coarse_vs_fine(spec: FigureSpec, results: Sequence[RunResult], path: Path) -> Path:
+    from meva.geometry.joints import COMMON14_NAMES
+
+    joint_name = spec.joint or "rwrist"
+    if joint_name not in COMMON14_NAMES:
+        raise _UnavailableError(f"joint {joint_name!r} is not a common-14 joint {COMMON14_NAMES}")
+    result = results[0]
+    test_set = _test_set(spec, result)
+    arrays = _load_npz(result, COARSE_FINE_FILE)
+    parts = {p: _sequences(arrays, test_set, p) for p in _COARSE_FINE_PARTS}
+    common = set.intersection(*(set(v) for v in parts.values()))
+    if not common:
+        raise _UnavailableError(
+            f"{COARSE_FINE_FILE} of {result.plan.key} has no {test_set} sequence with all of "
+            f"{list(_COARSE_FINE_PARTS)}"
+        )
+    name = max(sorted(common), key=lambda s: parts["gt_joints"][s].shape[0])
+    fps = float(_eval_config(result).get("fps", 30.0))
+    return plot_coarse_vs_fine(*(parts[p][name] for p in _COARSE_FINE_PARTS),
+                               COMMON14_NAMES.index(joint_name), path, fps,
+                               f"{spec.title} ({test_set}/{name})", joint_name)  # fmt: skip
+
+
+_BUILDERS: dict[str, Callable[[FigureSpec, Sequence[RunResult], Path], Path]] = {
+    "accel_over_time": _accel_over_time,
+    "coarse_vs_fine": _coarse_vs_fine,
+}
+
+
+def _test_set(spec: FigureSpec, result: RunResult) -> str:
+    test_set = spec.source(result.plan.data_name)
+    if test_set is None:
+        raise _UnavailableError(f"no test set named for data {result.plan.data_name!r} "
+                           f"(test_set: {spec.test_set})")  # fmt: skip
+    return test_set
+
+
+def build_figure(
+    spec: FigureSpec, runs: Sequence[RunResult | RowIssue], out_dir: Path
+) -> FigureOutcome:
+    """Draw ``spec`` into ``<out_dir>/figures/<id>.png`` from ``runs`` (one per figure row).
+
+    When it cannot be drawn, a PNG left by an earlier report is removed, so ``reports/`` never
+    shows a figure its store no longer backs.
+    """
+    path = Path(out_dir) / "figures" / f"{spec.id}.png"
+    issues = [r for r in runs if isinstance(r, RowIssue)]
+    if (
+        spec.kind not in _BUILDERS
+        or issues
+        or not all(isinstance(r, RunResult) and r.done for r in runs)
+    ):
+        path.unlink(missing_ok=True)
+    if spec.kind not in _BUILDERS:
+        return FigureOutcome(spec, None, f"unknown figure kind {spec.kind!r}; known: "
+                             f"{sorted(_BUILDERS)}")  # fmt: skip
+    if issues:
+        return FigureOutcome(spec, None, "; ".join(i.message for i in issues))
+    results = [r for r in runs if isinstance(r, RunResult)]
+    keys = tuple(r.plan.key for r in results)
+    pending = [r for r in results if not r.done]
+    if pending:
+        reasons = "; ".join(f"row '{r.plan.row_id}' {r.state}" + (f" ({r.reason})" if r.reason
+                            else "") for r in pending)  # fmt: skip
+        return FigureOutcome(spec, None, reasons, keys, tuple(r.plan.command for r in pending))
+    try:
+        return FigureOutcome(spec, _BUILDERS[spec.kind](spec, results, path), "", keys)
+    except _UnavailableError as why:
+        path.unlink(missing_ok=True)
+        return FigureOutcome(spec, None, str(why), keys)

@@ -1,0 +1,242 @@
+"""The report end to end: read the specs, plan every row, look it up, run what is missing, write.
+
+:func:`generate` is what ``python src/report.py`` does. It never stops at a bad spec or a failed
+run: a spec that cannot be read gets a page saying why, a row that cannot be composed or whose
+run failed is marked in its table with the reason, and the summary's ``ok`` is false.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from meva.report.compose import RowComposer, RowIssue, RunPlan
+from meva.report.figures import FigureOutcome, build_figure
+from meva.report.index import write_error_page, write_index
+from meva.report.results import RunResult, lookup
+from meva.report.runner import group_plans, missing_plans, run_groups, run_in_process
+from meva.report.specs import (
+    FIGURES_FILE,
+    FigureSpec,
+    SpecError,
+    TableSpec,
+    load_figure_specs,
+    load_table_spec,
+    table_spec_paths,
+)
+from meva.report.tables import Table, TableContext, build_table, write_table
+from meva.store.provenance import git_state
+
+__all__ = ["ReportSettings", "ReportSummary", "generate"]
+
+log = logging.getLogger(__name__)
+
+Runs = dict[str, list[RunResult | RowIssue]]
+
+
+@dataclass(frozen=True)
+class ReportSettings:
+    """What to build (see ``python src/report.py --help``).
+
+    ``seeds``: ``"first"`` (each spec's first seed: the quickstart budget), ``"all"`` (every seed
+    a spec lists) or explicit seeds for every table. ``overrides`` go to every row (and appear in
+    every command); ``launcher`` (``hydra/...`` overrides) only to the multiruns of
+    ``run_missing``. ``tables`` / ``figures``: names to build (None: all; empty: none);
+    ``rows``: row ids ``run_missing`` may run (None: all; tables always show every row).
+    """
+
+    root: Path
+    experiment: str = "quickstart"
+    seeds: str | tuple[int, ...] = "first"
+    overrides: tuple[str, ...] = ()
+    launcher: tuple[str, ...] = ()
+    run_missing: bool = False
+    in_process: bool = False
+    tables: tuple[str, ...] | None = None
+    rows: tuple[str, ...] | None = None
+    figures: tuple[str, ...] | None = None
+    specs_dir: Path | None = None
+    out_dir: Path | None = None
+    command: str = "python src/report.py"
+
+
+@dataclass(frozen=True)
+class ReportSummary:
+    """What :func:`generate` wrote and what went wrong."""
+
+    tables: tuple[Table, ...]
+    figures: tuple[FigureOutcome, ...]
+    spec_errors: tuple[str, ...]
+    run_errors: tuple[str, ...] = ()
+    run_seconds: float = 0.0
+    written: tuple[Path, ...] = field(default_factory=tuple)
+
+    @property
+    def ok(self) -> bool:
+        """No spec error or problem, and every run this invocation started finished."""
+        problems = any(t.problems for t in self.tables)
+        return not (self.spec_errors or problems or self.run_errors)
+
+
+def _seeds(spec_seeds: Sequence[int], choice: str | tuple[int, ...]) -> tuple[int, ...]:
+    if choice == "first":
+        return tuple(spec_seeds[:1])
+    if choice == "all":
+        return tuple(spec_seeds)
+    return tuple(choice)
+
+
+def _select(names: Sequence[str], wanted: tuple[str, ...] | None, what: str) -> set[str]:
+    if wanted is None:
+        return set(names)
+    unknown = sorted(set(wanted) - set(names))
+    if unknown:
+        raise ValueError(f"{what}={','.join(wanted)}: unknown {unknown}; known: {sorted(names)}")
+    return set(wanted)
+
+
+def _load_tables(settings: ReportSettings, specs_dir: Path) -> tuple[list[TableSpec], list[str]]:
+    paths = table_spec_paths(specs_dir)
+    chosen = _select([p.stem for p in paths], settings.tables, "tables")
+    specs, errors = [], []
+    for path in paths:
+        if path.stem not in chosen:
+            continue
+        try:
+            specs.append(load_table_spec(path))
+        except SpecError as error:
+            errors.append(str(error))
+            write_error_page(settings_out(settings), path, str(error), settings.command)
+    return specs, errors
+
+
+def _load_figures(settings: ReportSettings, specs_dir: Path) -> tuple[list[FigureSpec], list[str]]:
+    path = specs_dir / FIGURES_FILE
+    if settings.figures == () or not path.is_file():
+        return [], []
+    try:
+        specs = load_figure_specs(path)
+    except SpecError as error:
+        return [], [str(error)]
+    chosen = _select([f.id for f in specs], settings.figures, "figures")
+    return [f for f in specs if f.id in chosen], []
+
+
+def settings_out(settings: ReportSettings) -> Path:
+    """The folder the report writes (``<root>/reports`` by default)."""
+    return Path(settings.out_dir or Path(settings.root) / "reports")
+
+
+def _plan_table(spec: TableSpec, composer: RowComposer, seeds: tuple[int, ...]) -> dict:
+    planned: dict[str, list[RunPlan | RowIssue]] = {}
+    for row in spec.rows:
+        if row.reported_only:
+            continue
+        where = f"{spec.path.name}, row '{row.id}'"
+        planned[row.id] = [composer.plan(spec.stage, row.id, row.overrides, s, where)
+                           for s in seeds]  # fmt: skip
+    return planned
+
+
+def _plan_figure(spec: FigureSpec, composer: RowComposer) -> list[RunPlan | RowIssue]:
+    where = f"{spec.path.name}, figure '{spec.id}'"
+    return [composer.plan("eval", row.id, row.overrides, spec.seed, f"{where}, row '{row.id}'")
+            for row in spec.rows]  # fmt: skip
+
+
+def _lookup_all(planned: Sequence[RunPlan | RowIssue]) -> list[RunResult | RowIssue]:
+    return [lookup(p) if isinstance(p, RunPlan) else p for p in planned]
+
+
+def _run(settings: ReportSettings, results: Sequence[RunResult]) -> tuple[list[str], float]:
+    """Run the missing plans (restricted to ``settings.rows``); returns errors and seconds."""
+    wanted = [r for r in results if settings.rows is None or r.plan.row_id in settings.rows]
+    plans = missing_plans(wanted)
+    if not plans:
+        log.info("run_missing: nothing to run")
+        return [], 0.0
+    started = time.perf_counter()
+    if settings.in_process:
+        errors = [f"{k}: {e}" for k, e in run_in_process(plans).items() if e]
+    else:
+        groups = group_plans(plans)
+        log.info("run_missing: %d runs in %d multirun(s)", len(plans), len(groups))
+        outcomes = run_groups(groups, settings.root, settings.launcher)
+        errors = [f"`{o.group.command}` exited with {o.returncode}" for o in outcomes
+                  if o.returncode != 0]  # fmt: skip
+    seconds = time.perf_counter() - started
+    log.info("run_missing: %d runs took %.1f min", len(plans), seconds / 60)
+    return errors, seconds
+
+
+def _relative(path: Path, root: Path) -> str:
+    path = Path(path)
+    return path.relative_to(root).as_posix() if path.is_relative_to(root) else str(path)
+
+
+def _context(settings: ReportSettings, runs: Runs, runs_dir: str, commit: str) -> TableContext:
+    results = [r for entries in runs.values() for r in entries if isinstance(r, RunResult)]
+    commands = tuple(g.command for g in group_plans(missing_plans(results)))
+    return TableContext(settings.experiment, settings.overrides, runs_dir, commit,
+                        settings.command, commands)  # fmt: skip
+
+
+def _table_facts(spec: TableSpec, runs: Runs) -> dict[str, dict[str, str]]:
+    facts: dict[str, dict[str, str]] = {}
+    for row_id, entries in runs.items():
+        plans = [e.plan for e in entries if isinstance(e, RunResult)]
+        facts[row_id] = {
+            header: ", ".join(sorted({str(p.config_value(path)) for p in plans}))
+            for header, path in spec.config_columns.items()
+        }
+    return facts
+
+
+def generate(settings: ReportSettings) -> ReportSummary:
+    """Build (and with ``run_missing``, first complete) the tables and figures; write them."""
+    root = Path(settings.root).resolve()
+    specs_dir = Path(settings.specs_dir or root / "ablations")
+    out_dir = settings_out(settings)
+    composer = RowComposer(root, settings.experiment, settings.overrides)
+    table_specs, spec_errors = _load_tables(settings, specs_dir)
+    figure_specs, figure_errors = _load_figures(settings, specs_dir)
+    spec_errors += figure_errors
+    planned = {s.name: _plan_table(s, composer, _seeds(s.seeds, settings.seeds))
+               for s in table_specs}  # fmt: skip
+    figure_plans = {f.id: _plan_figure(f, composer) for f in figure_specs}
+    every = [p for rows in planned.values() for ps in rows.values() for p in ps]
+    every += [p for ps in figure_plans.values() for p in ps]
+    run_errors: list[str] = []
+    run_seconds = 0.0
+    if settings.run_missing:
+        found = [r for r in _lookup_all(every) if isinstance(r, RunResult)]
+        run_errors, run_seconds = _run(settings, found)
+    commit_state = git_state(root)
+    commit = f"{commit_state['commit'][:12]}{' (dirty)' if commit_state['dirty'] else ''}"
+    runs_dir = next((_relative(p.runs_dir, root) for p in every if isinstance(p, RunPlan)), "?")
+    tables, written = [], []
+    for spec in table_specs:
+        runs = {row_id: _lookup_all(ps) for row_id, ps in planned[spec.name].items()}
+        table = build_table(spec, runs, _table_facts(spec, runs))
+        written += write_table(table, _context(settings, runs, runs_dir, commit), out_dir)
+        tables.append(table)
+        for problem in table.problems:
+            log.warning("%s: %s", spec.name, problem)
+    figures = [build_figure(f, _lookup_all(figure_plans[f.id]), out_dir) for f in figure_specs]
+    for outcome in figures:
+        if not outcome.available:
+            log.warning("figure %s not available: %s", outcome.spec.id, outcome.reason)
+    if settings.tables is None and settings.figures is None:
+        seeds = (
+            settings.seeds
+            if isinstance(settings.seeds, str)
+            else ",".join(map(str, settings.seeds))
+        )
+        written.append(write_index(out_dir, tables, figures, spec_errors, commit, runs_dir,
+                                   f"experiment={settings.experiment}, seeds={seeds}",
+                                   settings.command))  # fmt: skip
+    return ReportSummary(tuple(tables), tuple(figures), tuple(spec_errors), tuple(run_errors),
+                         run_seconds, tuple(written))  # fmt: skip

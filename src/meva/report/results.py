@@ -1,0 +1,120 @@
+"""What the run store holds for one planned run: status, metrics, failure reason, provenance.
+
+:func:`lookup` turns a :class:`~meva.report.compose.RunPlan` into a :class:`RunResult` whose
+``state`` is one of:
+
+- ``done``: the table stage's artifact is done (its ``metrics.json`` is read);
+- ``not run``: no artifact and no failure record;
+- ``failed``: not done and a failure record says why (:mod:`meva.report.failures`);
+- ``running``: partial and its key's lock is held by a live process;
+- ``interrupted``: partial, lock free, no failure record (a rerun resumes it);
+- ``broken``: done once, but files changed or went missing (``force=true`` recomputes);
+- ``unreadable``: done, but ``metrics.json`` cannot be read.
+
+:func:`metric_value` reads one number out of a stage's metrics, by the layout each stage writes
+(``vae``: ``splits.<split>.<method>.<metric>``; ``eval``: ``test.<test set>.<metric>``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from meva.report.compose import RunPlan
+from meva.report.failures import read_failure
+from meva.store import LockTimeoutError, RunStore, Status
+
+__all__ = ["STATES", "MissingMetricError", "RunResult", "lookup", "metric_value"]
+
+STATES = ("done", "not run", "failed", "running", "interrupted", "broken", "unreadable")
+
+
+class MissingMetricError(LookupError):
+    """A done artifact whose metrics lack the number a table cell needs."""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The store's answer for one planned (row, seed)."""
+
+    plan: RunPlan
+    state: str
+    reason: str = ""
+    metrics: dict[str, Any] = field(default_factory=dict, repr=False)
+    commit: str = ""
+
+    @property
+    def done(self) -> bool:
+        return self.state == "done"
+
+
+def _lock_held(store: RunStore, stage: str, key: str) -> bool:
+    path = store.lock_path(stage, key)
+    if not path.is_file():
+        return False
+    lock = store.lock(stage, key, timeout=0)
+    try:
+        lock.acquire()
+    except LockTimeoutError:
+        return True
+    lock.release()
+    return False
+
+
+def _commit(artifact: Any) -> str:
+    try:
+        git = artifact.read_json("provenance.json").get("git", {})
+    except (OSError, ValueError, AttributeError):
+        return "unknown"
+    commit = str(git.get("commit", "unknown"))[:12]
+    return f"{commit}{' (dirty)' if git.get('dirty') else ''}"
+
+
+def lookup(plan: RunPlan) -> RunResult:
+    """Find ``plan``'s table-stage artifact in its run store and say where it stands."""
+    store = RunStore(plan.runs_dir)
+    artifact = store.artifact(plan.stage, plan.key)
+    status = artifact.status
+    if status is Status.DONE:
+        try:
+            metrics = artifact.read_json("metrics.json")
+        except (OSError, ValueError) as error:
+            return RunResult(plan, "unreadable", f"metrics.json: {error}")
+        if not isinstance(metrics, dict):
+            return RunResult(plan, "unreadable", "metrics.json does not hold a mapping")
+        return RunResult(plan, "done", metrics=metrics, commit=_commit(artifact))
+    if status is Status.BROKEN:
+        problems = "; ".join(artifact.verify()) or "manifest mismatch"
+        return RunResult(plan, "broken", f"{problems} (rerun with force=true to recompute)")
+    if status is Status.PARTIAL and _lock_held(store, plan.stage, plan.key):
+        return RunResult(plan, "running", "another process holds its lock")
+    for stage in reversed(plan.stages):  # the table stage's record, else an upstream one
+        record = read_failure(plan.runs_dir, stage.stage, stage.key)
+        if record is not None and store.artifact(stage.stage, stage.key).status is not Status.DONE:
+            return RunResult(plan, "failed", record["reason"])
+    if status is Status.PARTIAL:
+        return RunResult(plan, "interrupted", "started, not finished; a rerun resumes it")
+    return RunResult(plan, "not run")
+
+
+def metric_value(
+    metrics: dict[str, Any], stage: str, source: str, metric: str, method: str = "vae"
+) -> float:
+    """One metric of a stage's ``metrics.json``; raises :class:`MissingMetricError` naming the
+    missing path (or the non-numeric, non-finite value)."""
+    path = ["splits", source, method, metric] if stage == "vae" else ["test", source, metric]
+    node: Any = metrics
+    for i, part in enumerate(path):
+        if not isinstance(node, dict) or part not in node:
+            have = sorted(node) if isinstance(node, dict) else type(node).__name__
+            raise MissingMetricError(
+                f"metrics.json has no {'.'.join(path[: i + 1])} (found: {have})"
+            )
+        node = node[part]
+    if isinstance(node, bool) or not isinstance(node, int | float):
+        raise MissingMetricError(f"metrics.json {'.'.join(path)} is not a number: {node!r}")
+    value = float(node)
+    if not math.isfinite(value):
+        raise MissingMetricError(f"metrics.json {'.'.join(path)} is not finite: {value!r}")
+    return value

@@ -10,7 +10,9 @@ from meva.video.dataset import (
     MixedBatchSampler,
     VideoDatasetPart,
     VideoSequence,
+    WindowBatches,
     WindowDataset,
+    collate_windows,
     mixed_training_set,
     plan_training_windows,
 )
@@ -129,7 +131,24 @@ def test_mixed_training_set_uses_each_parts_stride_and_loads_with_a_dataloader()
     )
     # 2D part first: 180 frames at stride 90 → 2 windows; 3D: 6 (stride 22) + 3 (stride 45).
     assert sampler.num_2d == 2 and sampler.num_3d == 9 and len(dataset) == 11
-    loader = torch.utils.data.DataLoader(dataset, batch_sampler=sampler)
+    loader = torch.utils.data.DataLoader(dataset, batch_sampler=sampler, collate_fn=collate_windows)
     batch = next(iter(loader))
     assert batch["features"].shape == (10, 90, 8)
     assert torch.all(batch["w_3d"][:6] == 0) and torch.all(batch["w_3d"][6:] == 1)
+    # The one-copy batch path equals stacking the items one by one.
+    indices = next(iter(sampler))
+    stacked = collate_windows([dataset[i] for i in indices])
+    for key, value in dataset.__getitems__(indices).items():
+        assert torch.equal(value, stacked[key]), key
+    assert torch.equal(batch["features"], stacked["features"])
+
+
+def test_batch_gather_pads_short_sequences_like_single_items():
+    dataset = WindowBatches([WindowDataset([_sequence(40, True), _sequence(120, False)], 90, 30)])
+    batch = dataset.__getitems__([0, 1, 2])
+    for row in range(3):
+        item = dataset[row]
+        for key in item:
+            assert torch.equal(batch[key][row], item[key]), key
+    assert batch["mask"][0].sum() == 40 and torch.all(batch["features"][0, 40:] == 39)
+    assert not batch["valid"][0, 40:].any() and torch.all(batch["w_3d"][1:] == 0)

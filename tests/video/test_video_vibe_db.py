@@ -12,7 +12,7 @@ import torch
 from video_fixtures import write_vibe_db
 
 from meva.safe_pickle import UnsafePickleError
-from meva.video.dataset import mixed_training_set
+from meva.video.dataset import collate_windows, mixed_training_set
 from meva.video.vibe_db import (
     JOINT_NAMES,
     db_sequences,
@@ -215,7 +215,8 @@ def test_vibe_split_windows_each_dataset_at_its_stride(tmp_path):
     dataset, sampler = mixed_training_set(list(parts.values()), 90, 8, 0.6, 1, 0, tail=False)
     # PennAction: 180 frames at stride 22 → starts 0..88 (5 windows); 3DPW: 200 at 45 → 3.
     assert (sampler.num_2d, sampler.num_3d) == (5, 3)
-    batch = next(iter(torch.utils.data.DataLoader(dataset, batch_sampler=sampler)))
+    loader = torch.utils.data.DataLoader(dataset, batch_sampler=sampler, collate_fn=collate_windows)
+    batch = next(iter(loader))
     assert torch.all(batch["w_3d"][:4] == 0) and torch.all(batch["w_3d"][4:] == 1)
 
 

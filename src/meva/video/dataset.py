@@ -25,8 +25,9 @@ the padding (never skipped). :class:`MixedBatchSampler` builds VIBE's batches: `
 
 from __future__ import annotations
 
+import bisect
 import logging
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,6 +40,7 @@ __all__ = [
     "MixedBatchSampler",
     "VideoDatasetPart",
     "VideoSequence",
+    "WindowBatches",
     "WindowDataset",
     "collate_windows",
     "mixed_training_loader",
@@ -179,14 +181,36 @@ def plan_training_windows(
     return np.asarray(rows, dtype=np.int64).reshape(-1, 2)
 
 
-def _take(array: np.ndarray, start: int, stop: int, length: int) -> np.ndarray:
-    """Frames [start, stop) of ``array`` copied into a new writable array, edge-padded to
-    ``length`` (a copy, so items never alias a read-only memory-mapped cache)."""
-    out = np.array(array[start:stop])
-    if out.shape[0] < length:
-        pad = np.repeat(out[-1:], length - out.shape[0], axis=0)
-        out = np.concatenate([out, pad], axis=0)
+def _empty_batch(size: int, seqlen: int, feature_dim: int) -> dict[str, np.ndarray]:
+    """Uninitialised batch buffers (see :class:`WindowDataset` for the keys)."""
+    f32 = np.float32
+    shapes: dict[str, tuple[tuple[int, ...], type]] = {
+        "features": ((feature_dim,), f32),
+        "kp2d": ((NUM_KEYPOINTS, 3), f32),
+        "joints3d": ((NUM_KEYPOINTS, 3), f32),
+        "pose": ((72,), f32),
+        "betas": ((10,), f32),
+        "w_smpl": ((), f32),
+        "w_3d": ((), f32),
+        "mask": ((), f32),
+        "valid": ((), np.bool_),
+        "occluded": ((), np.bool_),
+    }
+    out = {k: np.empty((size, seqlen, *shape), dtype) for k, (shape, dtype) in shapes.items()}
+    out["sequence"] = np.empty(size, np.int64)
+    out["start"] = np.empty(size, np.int64)
     return out
+
+
+def _put(dst: np.ndarray, src: np.ndarray | None, start: int, real: int) -> None:
+    """Copy frames [start, start + real) of ``src`` into ``dst`` (W, ...), repeating the last
+    frame over the padding; zeros when the label is absent."""
+    if src is None:
+        dst[...] = 0
+        return
+    dst[:real] = src[start : start + real]
+    if real < dst.shape[0]:
+        dst[real:] = src[start + real - 1]
 
 
 class WindowDataset(Dataset):
@@ -226,48 +250,69 @@ class WindowDataset(Dataset):
     def __len__(self) -> int:
         return int(self.windows.shape[0])
 
-    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+    @property
+    def feature_dim(self) -> int:
+        """Feature dimension D of the sequences."""
+        return self.sequences[0].feature_dim
+
+    def fill(self, index: int, out: dict[str, np.ndarray], row: int) -> None:
+        """Write window ``index`` into row ``row`` of batch buffers ``out`` (one copy per frame)."""
         seq_index, start = (int(v) for v in self.windows[index])
         seq = self.sequences[seq_index]
-        W = self.seqlen
-        stop = min(start + W, seq.num_frames)
-        real = stop - start
-        mask = np.zeros(W, dtype=np.float32)
-        mask[:real] = 1.0
+        real = min(start + self.seqlen, seq.num_frames) - start
+        for key in ("features", "kp2d", "joints3d", "pose", "betas", "w_smpl", "w_3d", "valid"):
+            _put(out[key][row], getattr(seq, key), start, real)
+        mask = out["mask"][row]
+        mask[:real], mask[real:] = 1.0, 0.0
+        out["kp2d"][row, real:, :, 2] = 0.0
+        for key in ("w_smpl", "w_3d", "valid"):
+            out[key][row, real:] = 0
+        occluded = out["occluded"][row]
+        occluded[real:] = False
+        if seq.occluded is None:
+            occluded[:real] = False
+        else:
+            occluded[:real] = seq.occluded[start : start + real].any(axis=1)
+        out["sequence"][row], out["start"][row] = seq_index, start
 
-        def labels(array: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
-            if array is None:
-                return np.zeros((W, *shape), dtype=np.float32)
-            return _take(array, start, stop, W).astype(np.float32, copy=False)
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        out = _empty_batch(1, self.seqlen, self.feature_dim)
+        self.fill(index, out, 0)
+        return {k: torch.from_numpy(v[0:1].reshape(v.shape[1:])) for k, v in out.items()}
 
-        kp2d = labels(seq.kp2d, (NUM_KEYPOINTS, 3)).copy()
-        kp2d[real:, :, 2] = 0.0
-        occluded = (
-            np.zeros(W, dtype=bool)
-            if seq.occluded is None
-            else _take(seq.occluded, start, stop, W).any(axis=1)
-        )
-        item = {
-            "features": torch.from_numpy(_take(seq.features, start, stop, W)),
-            "kp2d": torch.from_numpy(kp2d),
-            "joints3d": torch.from_numpy(labels(seq.joints3d, (NUM_KEYPOINTS, 3))),
-            "pose": torch.from_numpy(labels(seq.pose, (72,))),
-            "betas": torch.from_numpy(labels(seq.betas, (10,))),
-            "w_smpl": torch.from_numpy(labels(seq.w_smpl, ()) * mask),
-            "w_3d": torch.from_numpy(labels(seq.w_3d, ()) * mask),
-            "mask": torch.from_numpy(mask),
-            "valid": torch.from_numpy(_take(seq.valid, start, stop, W) & (mask > 0)),
-            "occluded": torch.from_numpy(occluded & (mask > 0)),
-            "sequence": torch.tensor(seq_index),
-            "start": torch.tensor(start),
-        }
-        return item
+
+class WindowBatches(ConcatDataset):
+    """Window datasets concatenated; :meth:`__getitems__` builds a whole batch at once.
+
+    A ``DataLoader`` with a batch sampler calls ``__getitems__(indices)``: every window is
+    copied once, straight from the (memory-mapped) sequences into the batch buffers, with no
+    per-item tensors and no stacking. Pass ``collate_fn=collate_windows``.
+    """
+
+    def __init__(self, datasets: Sequence[WindowDataset]) -> None:
+        super().__init__(datasets)
+        dims = {d.feature_dim for d in datasets}
+        lengths = {d.seqlen for d in datasets}
+        if len(dims) != 1 or len(lengths) != 1:
+            raise ValueError(
+                f"datasets: feature dims {sorted(dims)} / seqlens {sorted(lengths)} differ"
+            )
+        self.seqlen, self.feature_dim = lengths.pop(), dims.pop()
+
+    def __getitems__(self, indices: Sequence[int]) -> dict[str, torch.Tensor]:
+        out = _empty_batch(len(indices), self.seqlen, self.feature_dim)
+        for row, index in enumerate(indices):
+            part = bisect.bisect_right(self.cumulative_sizes, index)
+            local = index - (self.cumulative_sizes[part - 1] if part else 0)
+            self.datasets[part].fill(local, out, row)
+        return {k: torch.from_numpy(v) for k, v in out.items()}
 
 
 class MixedBatchSampler(Sampler[list[int]]):
     """Batches of ``int(batch_size·ratio_2d)`` 2D windows, then the rest 3D (VIBE/MEVA §4.3).
 
-    Indices address ``ConcatDataset([windows_2d, windows_3d])`` (see :meth:`dataset`). Each part
+    Indices address the 2D windows first, then the 3D windows (:func:`mixed_training_set`'s
+    :class:`WindowBatches`). Each part
     is drawn from its own reshuffled permutation, so every window is used once before any
     repeats; an epoch is ``num_batches`` batches. Call :meth:`set_epoch` for a new order.
     """
@@ -299,14 +344,6 @@ class MixedBatchSampler(Sampler[list[int]]):
         self.seed = int(seed)
         self.epoch = 0
 
-    @staticmethod
-    def dataset(windows_2d: Dataset | None, windows_3d: Dataset | None) -> ConcatDataset:
-        """The dataset the sampler's indices address: 2D windows first, then 3D windows."""
-        parts = [d for d in (windows_2d, windows_3d) if d is not None]
-        if not parts:
-            raise ValueError("windows_2d/windows_3d: expected at least one window dataset")
-        return ConcatDataset(parts)
-
     def set_epoch(self, epoch: int) -> None:
         """Reseed the draw order (call once per epoch, like DistributedSampler)."""
         self.epoch = int(epoch)
@@ -329,13 +366,15 @@ class MixedBatchSampler(Sampler[list[int]]):
             yield batch
 
 
-def collate_windows(items: Sequence[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
-    """Stack window items into a batch with one single-threaded copy per key.
-
-    Equivalent to ``default_collate`` for these dicts, but built with ``numpy.stack``: torch's
-    multi-threaded ``stack`` can take 100× longer on a loaded machine (measured: 350 ms against
-    4 ms for a 32 × 90 × 2048 batch on 2 busy cores).
-    """
+def collate_windows(
+    items: Sequence[dict[str, torch.Tensor]] | Mapping[str, torch.Tensor],
+) -> dict[str, torch.Tensor]:
+    """Batch window items: a batch already built by :meth:`WindowBatches.__getitems__` passes
+    through; a list of items is stacked with numpy (one single-threaded copy per key — torch's
+    multi-threaded ``stack`` took 350 ms instead of 4 ms for a 32 × 90 × 2048 batch on 2 busy
+    cores)."""
+    if isinstance(items, Mapping):
+        return dict(items)
     if not items:
         raise ValueError("items: expected at least one window item")
     return {k: torch.from_numpy(np.stack([item[k].numpy() for item in items])) for k in items[0]}
@@ -349,7 +388,7 @@ def mixed_training_set(
     num_batches: int,
     seed: int,
     tail: bool = True,
-) -> tuple[ConcatDataset, MixedBatchSampler]:
+) -> tuple[WindowBatches, MixedBatchSampler]:
     """Training windows of every part (each at its own stride) and the sampler of mixed batches.
 
     Use as ``DataLoader(dataset, batch_sampler=sampler, collate_fn=collate_windows)`` (or
@@ -359,11 +398,11 @@ def mixed_training_set(
     """
     windows_2d = [WindowDataset(p.sequences, seqlen, p.stride, tail) for p in parts if not p.has_3d]
     windows_3d = [WindowDataset(p.sequences, seqlen, p.stride, tail) for p in parts if p.has_3d]
-    part_2d = ConcatDataset(windows_2d) if windows_2d else None
-    part_3d = ConcatDataset(windows_3d) if windows_3d else None
+    if not windows_2d and not windows_3d:
+        raise ValueError("parts: expected at least one dataset part")
     sampler = MixedBatchSampler(
-        num_2d=len(part_2d) if part_2d is not None else 0,
-        num_3d=len(part_3d) if part_3d is not None else 0,
+        num_2d=sum(len(w) for w in windows_2d),
+        num_3d=sum(len(w) for w in windows_3d),
         batch_size=batch_size,
         ratio_2d=ratio_2d,
         num_batches=num_batches,
@@ -378,7 +417,7 @@ def mixed_training_set(
             len(p.sequences),
             p.num_frames,
         )
-    return MixedBatchSampler.dataset(part_2d, part_3d), sampler
+    return WindowBatches([*windows_2d, *windows_3d]), sampler
 
 
 def video_split(cfg: DictConfig, split: str) -> dict[str, VideoDatasetPart]:

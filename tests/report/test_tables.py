@@ -214,9 +214,9 @@ def test_vae_tables_read_the_reference_methods(composer, tmp_path) -> None:
     generate(_settings(tmp_path, tables=("table1_vae_reconstruction",)))
     lines = {(r["row_id"], r["dataset"], r["metric"]): r
              for r in _csv(tmp_path, "table1_vae_reconstruction")}  # fmt: skip
-    assert lines[("motion_vae", "val", "mpjpe")]["ours_mean"] == "60.000000"
-    assert lines[("static_oracle", "test", "mpjpe")]["ours_mean"] == "71.000000"
-    assert lines[("pca", "test", "accel_error")]["ours_mean"] == "24.000000"
+    assert lines[("motion_vae", "val", "mpjpe")]["ours_mean"] == "60.0"
+    assert lines[("static_oracle", "test", "mpjpe")]["ours_mean"] == "71.0"
+    assert lines[("pca", "test", "accel_error")]["ours_mean"] == "24.0"
     assert lines[("pca", "test", "accel_error")]["paper"] == "not in paper"
     assert lines[("motion_vae", "train", "mpjpe")]["status"] == "no counterpart"
     assert lines[("motion_vae", "train", "mpjpe")]["paper"] == "72.7"

@@ -187,6 +187,11 @@ def _fmt(value: float | None, decimals: int) -> str:
     return "" if value is None or not math.isfinite(value) else f"{value:.{decimals}f}"
 
 
+def _full(value: float | None) -> str:
+    """A value for the CSV: every digit (the shortest text that reads back as the same float)."""
+    return "" if value is None or not math.isfinite(value) else repr(float(value))
+
+
 def _ours_text(cell: Cell, metric: MetricSpec) -> str:
     if cell.n == 0:
         return cell.empty or "not run"
@@ -347,8 +352,8 @@ def render_csv(table: Table) -> str:
                 writer.writerow({
                     "table": table.spec.name, "row_id": row.spec.id, "label": row.spec.label,
                     "dataset": d.id, "paper_dataset": d.paper, "ours_source": cell.source or "",
-                    "metric": m.id, "unit": m.unit, "ours_mean": _fmt(cell.mean, 6),
-                    "ours_std": _fmt(cell.std, 6), "n": cell.n,
+                    "metric": m.id, "unit": m.unit, "ours_mean": _full(cell.mean),
+                    "ours_std": _full(cell.std), "n": cell.n,
                     "n_requested": "" if row.spec.reported_only else row.n_requested,
                     "paper": _paper_text(cell, m), "status": cell.empty or row.state,
                     "keys": ";".join(cell.keys), "seeds": ";".join(map(str, cell.seeds)),

@@ -55,7 +55,8 @@ def test_invalid_protocols_are_rejected() -> None:
 @pytest.mark.parametrize(
     ("overrides", "expected"),
     [
-        ([], {"seam": "cut", "window": 90, "overlap": 10, "post_filter": "none"}),
+        ([], {"seam": "cut", "overlap": 10, "post_filter": "none"}),
+        (["experiment=paper"], {"window": 90}),
         (["eval=paper"], {"seam": "none", "overlap": 0}),
         (["eval=blend"], {"seam": "blend", "overlap": 10}),
         (["+ablation=slerp_filter"], {"post_filter": "average"}),

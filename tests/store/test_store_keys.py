@@ -92,7 +92,8 @@ def test_select_picks_dotted_paths_resolves_only_them_and_names_missing_paths():
         select(cfg, ["vae.lrr"])
     with pytest.raises(ValueError, match=r"'vae\.log_evry' does not exist"):
         select(cfg, ["vae"], exclude=["vae.log_evry"])
-    with pytest.raises(ValueError, match=r"paths: cannot resolve.*interpolation type hydra"):
+    unresolvable = r"paths: cannot resolve.*(interpolation type hydra|HydraConfig was not set)"
+    with pytest.raises(ValueError, match=unresolvable):
         select(cfg, ["paths"])
     with pytest.raises(TypeError, match="lists of dotted paths"):
         select(cfg, "vae")

@@ -113,3 +113,21 @@ def test_nan_poses_are_refused_when_the_clip_is_built() -> None:
     with pytest.raises(ValueError, match="NaN or infinite"):
         MotionClip(poses=poses, trans=np.zeros((20, 3)), fps=30.0, source="t", subject="s",
                    name="bad")  # fmt: skip
+
+
+def test_init_from_starts_from_a_checkpoint_of_the_same_architecture(tmp_path: Path, corpus):
+    base = tmp_path / "base"
+    vae_stage.run_vae_stage(_cfg(tmp_path, "vae.train.max_epochs=1"), base, resume=False)
+    start = _weights(base / "last.ckpt")
+    tuned = tmp_path / "tuned"
+    # lr 1e-12: one epoch of fine-tuning cannot move the weights visibly, so what is saved
+    # shows where training started.
+    cfg = _cfg(tmp_path, "vae.train.max_epochs=1", "vae.optim.lr=1e-12",
+               f"vae.train.init_from={base / 'last.ckpt'}")  # fmt: skip
+    vae_stage.run_vae_stage(cfg, tuned, resume=False)
+    after = _weights(tuned / "last.ckpt")
+    for key in start:
+        torch.testing.assert_close(after[key], start[key], rtol=0, atol=1e-8, msg=key)
+    wrong = _cfg(tmp_path, "vae.model.latent_dim=5", f"vae.train.init_from={base / 'last.ckpt'}")
+    with pytest.raises(ValueError, match="latent_dim: 4 in the checkpoint, 5 in the config"):
+        vae_stage.run_vae_stage(wrong, tmp_path / "wrong", resume=False)

@@ -187,7 +187,7 @@ def test_an_unreadable_spec_gets_a_page_and_an_index_entry(tmp_path) -> None:
     page = (tmp_path / "reports" / "table9_broken.md").read_text()
     assert "table9_broken.yaml: 'metrics' must be a non-empty list" in page
     index = (tmp_path / "reports" / "README.md").read_text()
-    assert "## Specs that could not be read" in index and "table9_broken.yaml" in index
+    assert "## Spec problems" in index and "table9_broken.yaml" in index
     assert "| Table 4 — ablation of MEVA | [table4_meva_ablation.md]" in index
     assert "Not available: row 'meva_paper_windows' not run" in index  # figures listed too
     assert not summary.ok

@@ -18,12 +18,13 @@ import copy
 import logging
 import os
 import shlex
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -104,9 +105,10 @@ class RunPlan:
 
     def data_summary(self) -> str:
         """Which data the run used: the data groups' names and any file fingerprints."""
-        parts = [f"motion={self.cfg.motion.name}", f"body={self.cfg.body.source}"]
-        if self.stage == "eval":
-            parts.insert(1, f"video={self.cfg.video.name}")
+        fields = (("motion", "name"), ("video", "name"), ("body", "source"))
+        names = {g: OmegaConf.select(self.cfg, f"{g}.{k}", default="?") for g, k in fields}
+        groups = ("motion", "video", "body") if self.stage == "eval" else ("motion", "body")
+        parts = [f"{g}={names[g]}" for g in groups]
         fingerprints = {k: v for p in self.stages for k, v in p.config.get("data", {}).items()}
         parts += [f"{k} data {v}" for k, v in sorted(fingerprints.items())]
         return ", ".join(parts)
@@ -153,6 +155,11 @@ class RowComposer:
         self._configs: dict[tuple[str, ...], DictConfig | str] = {}
 
     def _compose(self, overrides: Sequence[str]) -> DictConfig:
+        if GlobalHydra.instance().is_initialized():
+            raise RuntimeError(
+                "meva.report composes rows with Hydra's compose API and cannot run inside a Hydra "
+                "app or an initialize() block; call it from a plain Python process"
+            )
         with initialize_config_dir(str(self.conf_dir), version_base="1.3"):
             return compose("config", overrides=[*self._internal, *overrides])
 
@@ -204,8 +211,3 @@ class RowComposer:
             runs_dir = self.root / runs_dir  # relative to the project root, where run.py starts
         return RunPlan(row_id, seed, stage, self.run_overrides(stage, row_overrides), stages,
                        runs_dir, cfg)  # fmt: skip
-
-
-def plans_by_key(plans: Mapping[Any, RunPlan | RowIssue]) -> dict[str, RunPlan]:
-    """The planned runs keyed by their table-stage key (duplicates across tables merged)."""
-    return {p.key: p for p in plans.values() if isinstance(p, RunPlan)}

@@ -122,7 +122,8 @@ def _load_figures(settings: ReportSettings, specs_dir: Path) -> tuple[list[Figur
     except SpecError as error:
         return [], [str(error)]
     chosen = _select([f.id for f in specs], settings.figures, "figures")
-    return [f for f in specs if f.id in chosen], []
+    problems = [str(p) for f in specs if f.id in chosen for p in f.problems]
+    return [f for f in specs if f.id in chosen], problems
 
 
 def settings_out(settings: ReportSettings) -> Path:

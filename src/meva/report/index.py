@@ -74,7 +74,7 @@ def write_index(
         *_figure_lines(figures, out_dir),
     ]
     if spec_errors:
-        lines += ["## Specs that could not be read", "", *(f"- {e}" for e in spec_errors), ""]
+        lines += ["## Spec problems", "", *(f"- {e}" for e in spec_errors), ""]
     path = out_dir / INDEX_NAME
     out_dir.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines), encoding="utf-8")

@@ -93,7 +93,6 @@ class Table:
     spec: TableSpec
     rows: tuple[TableRow, ...]
     problems: tuple[str, ...]
-    seeds: tuple[int, ...]
 
 
 def _paper(row: RowSpec, dataset: DatasetSpec, metric: MetricSpec) -> tuple[float | None, str]:
@@ -170,8 +169,7 @@ def build_table(
         }
         rows.append(TableRow(row, state, cells, results, issues, sum(r.done for r in results),
                              len(entries), (config_facts or {}).get(row.id, {})))  # fmt: skip
-    seeds = sorted({r.plan.seed for row in rows for r in row.results})
-    return Table(spec, tuple(rows), tuple(dict.fromkeys(problems)), tuple(seeds))
+    return Table(spec, tuple(rows), tuple(dict.fromkeys(problems)))
 
 
 # ----------------------------------------------------------------------------------------------

@@ -14,8 +14,9 @@ defaults:
   - experiment: quickstart
   - override hydra/job_logging: default
 
-# Which stages to run: all | body | vae | video | eval (later stages pull in the earlier ones).
-stage: body
+# How far the stage chain vae → video → eval runs: all | vae | video | eval; body (the body
+# model demo) or plan (print every stage key and status, run nothing). See meva.pipeline.
+stage: all
 seed: 0
 # Recompute a stage even if its artifact exists in the run store.
 force: false

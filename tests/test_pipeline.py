@@ -1,0 +1,126 @@
+"""The stage chain through the run store, end to end at CI sizes (experiment=ci, trainer=ci):
+a sweep of MEVA ablations trains one VAE, an eval-only change re-runs only eval, stage=plan runs
+nothing, and a half-deleted artifact is refused until force=true."""
+
+from __future__ import annotations
+
+import logging
+import re
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from meva import pipeline
+from meva.store import BrokenArtifactError
+
+pytestmark = [
+    pytest.mark.filterwarnings("ignore:Checkpoint directory .* exists and is not empty"),
+    pytest.mark.filterwarnings("ignore:Experiment logs directory .* exists and is not empty"),
+    pytest.mark.filterwarnings("ignore:The given NumPy array is not writable"),
+    pytest.mark.filterwarnings("ignore:.*does not have many workers"),
+]
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One project root for the module, so the tiny corpora are generated once."""
+    return tmp_path_factory.mktemp("pipeline")
+
+
+def _cfg(root: Path, *overrides: str):
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        return compose(
+            "config",
+            overrides=[
+                "experiment=ci",
+                "trainer=ci",
+                "stage=all",
+                f"paths.root_dir={root}",
+                *overrides,
+            ],
+        )
+
+
+def _artifacts(root: Path, stage: str) -> list[str]:
+    folder = root / "runs" / stage
+    return sorted(p.name for p in folder.iterdir() if p.is_dir()) if folder.is_dir() else []
+
+
+def _outcomes(caplog: pytest.LogCaptureFixture) -> dict[str, str]:
+    """stage → outcome, from the pipeline's '<stage> <key>: <outcome>' log lines of one run."""
+    line = re.compile(r"(vae|video|eval) \S+: (reused|computed|resumed|recomputed)")
+    matches = (line.fullmatch(r.getMessage()) for r in caplog.records if r.name == "meva.pipeline")
+    return {m[1]: m[2] for m in matches if m}
+
+
+def test_plan_runs_nothing_and_keys_follow_their_dependencies(root: Path) -> None:
+    base = {p.stage: p.key for p in pipeline.plan_stages(_cfg(root, "stage=plan"))}
+    assert list(base) == ["vae", "video", "eval"]
+    assert pipeline.run(_cfg(root, "stage=plan")) is None
+    assert not (root / "runs").exists() or not any((root / "runs").rglob("DONE"))
+    no_ste = {p.stage: p.key for p in pipeline.plan_stages(_cfg(root, "+ablation=no_ste"))}
+    assert no_ste["vae"] == base["vae"] and no_ste["video"] != base["video"]
+    filtered = {
+        p.stage: p.key for p in pipeline.plan_stages(_cfg(root, "eval.post_filter=average"))
+    }
+    assert filtered["video"] == base["video"] and filtered["eval"] != base["eval"]
+    no_aug = {p.stage: p.key for p in pipeline.plan_stages(_cfg(root, "augment=none"))}
+    assert no_aug["vae"] != base["vae"] and no_aug["video"] != base["video"]
+    vibe = [p.stage for p in pipeline.plan_stages(_cfg(root, "+ablation=vibe"))]
+    assert vibe == ["video", "eval"]
+    assert [p.stage for p in pipeline.plan_stages(_cfg(root, "stage=vae"))] == ["vae"]
+    with pytest.raises(ValueError, match="stage: expected one of"):
+        pipeline.plan_stages(_cfg(root, "stage=train"))
+
+
+def test_a_sweep_of_three_meva_ablations_trains_the_vae_once(
+    root: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.INFO, logger="meva.pipeline")
+    seen = []
+    for overrides in ([], ["+ablation=no_ste"], ["+ablation=vme_only"]):
+        caplog.clear()
+        value = pipeline.run(_cfg(root, *overrides))
+        assert value is not None and value == value  # the eval stage's PA-MPJPE, not NaN
+        seen.append(_outcomes(caplog))
+    assert seen[0] == {"vae": "computed", "video": "computed", "eval": "computed"}
+    assert seen[1]["vae"] == "reused" and seen[2]["vae"] == "reused"
+    assert seen[1]["video"] == "computed" and seen[2]["video"] == "computed"
+    assert len(_artifacts(root, "vae")) == 1
+    assert len(_artifacts(root, "video")) == 3 and len(_artifacts(root, "eval")) == 3
+    for stage in ("vae", "video", "eval"):
+        for key in _artifacts(root, stage):
+            folder = root / "runs" / stage / key
+            for name in ("config.yaml", "metrics.json", "provenance.json", "DONE"):
+                assert (folder / name).is_file(), f"{stage}/{key} lacks {name}"
+
+
+def test_an_eval_only_change_reuses_the_trained_model(
+    root: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.INFO, logger="meva.pipeline")
+    pipeline.run(_cfg(root))  # reused from the sweep above (or computed when run alone)
+    caplog.clear()
+    pipeline.run(_cfg(root, "eval.post_filter=average"))
+    outcomes = _outcomes(caplog)
+    assert outcomes["vae"] == "reused" and outcomes["video"] == "reused"
+    assert outcomes["eval"] == "computed"
+
+
+def test_a_half_deleted_artifact_is_refused_until_force(
+    root: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    cfg = _cfg(root, "stage=vae")
+    pipeline.run(cfg)
+    (vae,) = [p for p in pipeline.plan_stages(cfg)]
+    victim = root / "runs" / "vae" / vae.key / "metrics.json"
+    victim.unlink()
+    with pytest.raises(BrokenArtifactError, match=r"metrics\.json.*missing(.|\n)*force=true"):
+        pipeline.run(cfg)
+    caplog.set_level(logging.INFO, logger="meva.pipeline")
+    caplog.clear()
+    pipeline.run(_cfg(root, "stage=vae", "force=true"))
+    assert _outcomes(caplog)["vae"] == "recomputed"
+    assert victim.is_file()

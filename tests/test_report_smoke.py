@@ -68,5 +68,7 @@ def test_report_runs_two_rows_and_writes_the_table(tmp_path: Path) -> None:
         assert paper == " / ".join(f"{v:.1f}" for v in PAPER[row])
         assert line.endswith("| 1/1 | done |")
     assert "| 3DPW: ours (wild) | 3DPW: paper |" in md
-    assert "`joints=common14 | pelvis=mid(2,3) | PA: pred→gt similarity | windows W=12" in md
+    card = next(line for line in md.splitlines() if line.startswith("- `wild: joints=common14"))
+    assert "| pelvis=mid(2,3) | PA: pred→gt similarity | windows W=12 O=10 seam=cut |" in card
+    assert card.endswith("| 80 frames, 2 sequences`")  # the protocol card, with its frames
     assert "python src/run.py -m experiment=quickstart stage=all" in md  # the MEVA row's command

@@ -35,8 +35,8 @@ def vae_metrics(base: float) -> dict[str, Any]:
     def entry(offset: float) -> dict[str, float]:
         return {"mpjpe": base + offset, "pa_mpjpe": base / 2 + offset, "accel_error": 3 + offset}
 
-    splits = {s: {"vae": entry(i), "static_oracle": entry(10 + i), "pca": entry(20 + i)}
-              for i, s in enumerate(("val", "test"))}  # fmt: skip
+    splits = {s: {"vae": entry(i), "static_oracle": entry(10 + i), "pca": entry(20 + i),
+                  "frames": 300 + i} for i, s in enumerate(("val", "test"))}  # fmt: skip
     return {"protocol": {"joint_set": "common14", "window": 30}, "splits": splits}
 
 

@@ -10,7 +10,7 @@ import statistics
 from pathlib import Path
 
 import pytest
-from report_fixtures import ABLATIONS, ROOT, eval_metrics, make_done, plan_of, vae_metrics
+from report_fixtures import ABLATIONS, CARD, ROOT, eval_metrics, make_done, plan_of, vae_metrics
 
 from meva.report import ReportSettings, generate
 from meva.report.failures import record_failure
@@ -33,13 +33,20 @@ def _settings(tmp_path: Path, **options) -> ReportSettings:
                           out_dir=tmp_path / "reports", **options)  # fmt: skip
 
 
+def _per_sequence(artifact) -> None:
+    """The eval stage's per_sequence.json: each test set's card with its frame count."""
+    cards = {name: {"card": f"{CARD} | {n} frames, 2 sequences", "per_sequence": {}}
+             for name, n in (("wild", 600), ("studio", 500))}  # fmt: skip
+    artifact.write_json("per_sequence.json", cards)
+
+
 def _fill(composer, seeds=(0, 1)) -> dict[tuple[str, int], str]:
     """Done eval artifacts for Table 4's rows; returns (row, seed) → eval key."""
     keys = {}
     for (row, seed), numbers in NUMBERS.items():
         if seed in seeds:
             plan = plan_of(composer, "eval", OVERRIDES[row], seed, row)
-            make_done(plan, eval_metrics(*numbers))
+            make_done(plan, eval_metrics(*numbers), _per_sequence)
             keys[(row, seed)] = plan.key
     return keys
 
@@ -67,7 +74,12 @@ def test_mean_std_and_n_over_seeds_next_to_the_paper(composer, tmp_path) -> None
     md = _md(tmp_path)
     assert "| MEVA | 91.0 ± 1.4 / 54.0 ± 1.4 / 11.5 ± 0.7 | 86.9 / 54.7 / 11.6 | 2/2 | done |" in md
     assert "| 3DPW: ours (wild) | 3DPW: paper |" in md
-    assert "`joints=common14 | pelvis=mid(2,3) | test card`" in md  # the protocol card
+    # The protocol card of the test set the table shows, with its frames (one for every row).
+    assert (
+        "\n- `wild: joints=common14 | pelvis=mid(2,3) | test card | 600 frames, 2 sequences`\n"
+        in md
+    )
+    assert "studio: joints" not in md
     assert "experiment=quickstart" in md and "Not run yet" not in md
 
 
@@ -220,7 +232,8 @@ def test_vae_tables_read_the_reference_methods(composer, tmp_path) -> None:
     assert lines[("pca", "test", "accel_error")]["paper"] == "not in paper"
     assert lines[("motion_vae", "train", "mpjpe")]["status"] == "no counterpart"
     assert lines[("motion_vae", "train", "mpjpe")]["paper"] == "72.7"
-    assert "`joint_set=common14 | window=30`" in _md(tmp_path, "table1_vae_reconstruction")
+    card = "- `joint_set=common14 | window=30 | frames test 301, val 300`"
+    assert card in _md(tmp_path, "table1_vae_reconstruction")
 
 
 def test_regenerating_from_the_same_store_gives_the_same_files(composer, tmp_path) -> None:

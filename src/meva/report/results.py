@@ -43,6 +43,7 @@ class RunResult:
     reason: str = ""
     metrics: dict[str, Any] = field(default_factory=dict, repr=False)
     commit: str = ""
+    test_cards: dict[str, str] = field(default_factory=dict)
 
     @property
     def done(self) -> bool:
@@ -71,6 +72,18 @@ def _commit(artifact: Any) -> str:
     return f"{commit}{' (dirty)' if git.get('dirty') else ''}"
 
 
+def _test_cards(artifact: Any) -> dict[str, str]:
+    """Eval artifacts: each test set's protocol card with its frame and sequence counts."""
+    try:
+        per_sequence = artifact.read_json("per_sequence.json")
+    except (OSError, ValueError):
+        return {}
+    if not isinstance(per_sequence, dict):
+        return {}
+    return {name: entry["card"] for name, entry in per_sequence.items()
+            if isinstance(entry, dict) and isinstance(entry.get("card"), str)}  # fmt: skip
+
+
 def lookup(plan: RunPlan) -> RunResult:
     """Find ``plan``'s table-stage artifact in its run store and say where it stands."""
     store = RunStore(plan.runs_dir)
@@ -83,7 +96,8 @@ def lookup(plan: RunPlan) -> RunResult:
             return RunResult(plan, "unreadable", f"metrics.json: {error}")
         if not isinstance(metrics, dict):
             return RunResult(plan, "unreadable", "metrics.json does not hold a mapping")
-        return RunResult(plan, "done", metrics=metrics, commit=_commit(artifact))
+        cards = _test_cards(artifact) if plan.stage == "eval" else {}
+        return RunResult(plan, "done", metrics=metrics, commit=_commit(artifact), test_cards=cards)
     if status is Status.BROKEN:
         problems = "; ".join(artifact.verify()) or "manifest mismatch"
         return RunResult(plan, "broken", f"{problems} (rerun with force=true to recompute)")

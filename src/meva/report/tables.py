@@ -245,32 +245,46 @@ def _table_lines(table: Table) -> list[str]:
 def _protocol_lines(table: Table) -> list[str]:
     cards: dict[str, list[str]] = {}
     for row in table.rows:
+        sources = {c.source for c in row.cells.values() if c.source}
         for result in row.results:
-            for card in _cards(result, table.spec.stage):
+            for card in _cards(result, sources):
                 cards.setdefault(card, [])
                 if row.spec.id not in cards[card]:
                     cards[card].append(row.spec.id)
     if not cards:
         return ["No run is done yet: the protocol card appears with the first result."]
-    if len(cards) == 1:
-        return [f"`{next(iter(cards))}`"]
+    if len({tuple(ids) for ids in cards.values()}) == 1:
+        return [f"- `{card}`" for card in cards]
     return [f"- `{card}` (rows: {', '.join(ids)})" for card, ids in cards.items()]
 
 
-def _cards(result: RunResult, stage: str) -> list[str]:
-    """The protocol card(s) a done run reports (eval: one line; vae: its protocol mapping)."""
+def _cards(result: RunResult, sources: set[str]) -> list[str]:
+    """The protocol card(s) of a done run, for the test sets / splits the table shows.
+
+    eval: each test set's card with its frame count (``per_sequence.json``), else the protocol
+    line of ``metrics.json``; vae: its protocol mapping as one line, with each split's frames.
+    """
     protocol = result.metrics.get("protocol") if result.done else None
     if protocol is None:
         return []
+    shown = {k: v for k, v in result.test_cards.items() if k in sources}
+    if shown:
+        return [f"{name}: {card}" for name, card in sorted(shown.items())]
     if isinstance(protocol, str):
         return [protocol]
-    if isinstance(protocol, dict):
-        parts = [f"{k}={v}" for k, v in sorted(protocol.items()) if not isinstance(v, dict | list)]
-        units = protocol.get("units")
-        if isinstance(units, dict):
-            parts.append("units " + ", ".join(f"{k} {v}" for k, v in sorted(units.items())))
-        return [" | ".join(parts)]
-    return [str(protocol)]
+    if not isinstance(protocol, dict):
+        return [str(protocol)]
+    parts = [f"{k}={v}" for k, v in sorted(protocol.items()) if not isinstance(v, dict | list)]
+    units = protocol.get("units")
+    if isinstance(units, dict):
+        parts.append("units " + ", ".join(f"{k} {v}" for k, v in sorted(units.items())))
+    splits = result.metrics.get("splits")
+    if isinstance(splits, dict):
+        frames = [f"{s} {splits[s].get('frames')}" for s in sorted(sources) if isinstance(
+            splits.get(s), dict) and "frames" in splits[s]]  # fmt: skip
+        if frames:
+            parts.append("frames " + ", ".join(frames))
+    return [" | ".join(parts)]
 
 
 def _runs_lines(table: Table, context: TableContext) -> list[str]:

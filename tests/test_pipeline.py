@@ -124,3 +124,19 @@ def test_a_half_deleted_artifact_is_refused_until_force(
     pipeline.run(_cfg(root, "stage=vae", "force=true"))
     assert _outcomes(caplog)["vae"] == "recomputed"
     assert victim.is_file()
+
+
+@pytest.mark.slow
+def test_two_process_cpu_ddp_trains_the_vae(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """trainer=ddp_spawn with two CPU processes: Lightning's DDP strategy, results in the store."""
+    cfg = _cfg(tmp_path, "stage=vae", "trainer=ddp_spawn", "trainer.accelerator=cpu",
+               "trainer.devices=2", "+trainer.enable_progress_bar=false")  # fmt: skip
+    value = pipeline.run(cfg)
+    (vae,) = pipeline.plan_stages(cfg)
+    folder = tmp_path / "runs" / "vae" / vae.key
+    assert value is not None and (folder / "DONE").is_file()
+    assert (folder / "best.ckpt").is_file() or (folder / "last.ckpt").is_file()
+    captured = capfd.readouterr()
+    assert "MEMBER: 2/2" in captured.out + captured.err  # the second process joined

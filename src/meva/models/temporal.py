@@ -17,6 +17,14 @@ concatenate the two directions' outputs), then, when ``linear`` is on, ``y = Lin
 features), as in the original ``nn.GRU(2048, 1024, bidirectional=True)``.
 
 Tensors are batch-major: features (N, T, D) → (N, T, F), or (N, F) with mean pooling.
+
+Speed: the parameters live in a ``torch.nn.GRU`` (its state-dict layout). Without gradients
+(inference) the GRU runs as ``nn.GRU``. With gradients, each layer's input projection is one
+matrix product over all frames and both directions, and the recurrences of both directions run
+in the VAE's fused scan (:class:`meva.models.vae._GRUScan`), whose backward computes the
+recurrent weight gradient as one product over all T·N rows after the time loop instead of one
+small product and accumulation per step (autograd's per-step form for ``nn.GRU`` on CPU). Both
+paths compute the same function (tested in float64).
 """
 
 from __future__ import annotations
@@ -25,6 +33,9 @@ from typing import Literal
 
 import torch
 from torch import nn
+from torch.nn import functional
+
+from meva.models.vae import _GRUScan
 
 __all__ = ["ACTIVATIONS", "POOLINGS", "TemporalEncoder", "make_activation"]
 
@@ -114,7 +125,11 @@ class TemporalEncoder(nn.Module):
                 f"features: the encoder reads {self.input_dim}-d features, got "
                 f"{features.shape[-1]}-d (shape {tuple(features.shape)})"
             )
-        y, _ = self.gru(features.transpose(0, 1))  # time-major (T, N, ·), as the original
+        x = features.transpose(0, 1)  # time-major (T, N, ·), as the original
+        if torch.is_grad_enabled() and any(p.requires_grad for p in self.gru.parameters()):
+            y = self._fused_gru(x)
+        else:
+            y, _ = self.gru(x)
         if self.linear is not None:
             y = self.linear(self.activation(y))
         y = y.transpose(0, 1)
@@ -122,4 +137,25 @@ class TemporalEncoder(nn.Module):
             y = y + features
         if self.pooling == "mean":
             y = y.mean(dim=1)
+        return y
+
+    def _fused_gru(self, x: torch.Tensor) -> torch.Tensor:
+        """``nn.GRU``'s output (T, N, H·dirs) for time-major ``x`` via the fused scan."""
+        gru = self.gru
+        suffixes = ["", "_reverse"] if gru.bidirectional else [""]
+        y = x
+        for layer in range(gru.num_layers):
+            names = [f"l{layer}{s}" for s in suffixes]
+            # Each direction's input projection: one product over all frames (no weight copy).
+            gis = [
+                functional.linear(y, getattr(gru, f"weight_ih_{n}"), getattr(gru, f"bias_ih_{n}"))
+                for n in names
+            ]
+            if len(gis) == 2:
+                gis[1] = gis[1].flip(0)  # the backward direction scans reversed time
+            w_hh = torch.stack([getattr(gru, f"weight_hh_{n}") for n in names], dim=0)
+            b_hh = torch.stack([getattr(gru, f"bias_hh_{n}") for n in names], dim=0)
+            hs = _GRUScan.apply(torch.stack(gis, dim=0), w_hh, b_hh)  # (dirs, T, N, H)
+            outputs = [hs[0]] if len(names) == 1 else [hs[0], hs[1].flip(0)]
+            y = torch.cat(outputs, dim=-1)
         return y

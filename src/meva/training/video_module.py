@@ -46,6 +46,7 @@ from meva.video.dataset import VideoSequence
 __all__ = [
     "SequenceDataset",
     "VideoLitModule",
+    "adam_optimizer",
     "predict_sequence",
     "sequence_outputs",
 ]
@@ -135,6 +136,14 @@ class SequenceDataset(Dataset):
         }
 
 
+def adam_optimizer(params: list[nn.Parameter], lr: float, weight_decay: float) -> torch.optim.Adam:
+    """Adam with torch's fused kernel where it exists for these parameters (CPU since torch
+    2.4, CUDA): the same algorithm, one pass over each tensor instead of several."""
+    fused = all(p.device.type in ("cpu", "cuda") and p.is_floating_point() for p in params)
+    fused = fused and torch.torch_version.TorchVersion(torch.__version__) >= (2, 4)
+    return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=fused or None)
+
+
 def _lsgan_real(scores: torch.Tensor) -> torch.Tensor:
     return (scores - 1.0).pow(2).mean()
 
@@ -208,7 +217,7 @@ class VideoLitModule(lightning.LightningModule):
         params = self.generator_parameters()
         if not params:
             raise ValueError("the video model has no trainable parameter")
-        opt = torch.optim.Adam(params, lr=self.lr, weight_decay=self.weight_decay)
+        opt = adam_optimizer(params, self.lr, self.weight_decay)
         sched = torch.optim.lr_scheduler.ReduceLROnPlateau(
             opt, mode="min", factor=self.lr_factor, patience=self.lr_patience
         )
@@ -217,8 +226,8 @@ class VideoLitModule(lightning.LightningModule):
                          "frequency": self.val_every_n_epochs, "strict": True}  # fmt: skip
             return {"optimizer": opt, "lr_scheduler": scheduler}
         # Manual optimisation: the plateau schedule is stepped after each validation.
-        disc_opt = torch.optim.Adam(self.discriminator.parameters(), lr=self.disc_lr,
-                                    weight_decay=self.disc_weight_decay)  # fmt: skip
+        disc_params = list(self.discriminator.parameters())
+        disc_opt = adam_optimizer(disc_params, self.disc_lr, self.disc_weight_decay)
         return [opt, disc_opt], [sched]
 
     # ------------------------------------------------------------------ training

@@ -1,0 +1,101 @@
+"""Inference throughput of MEVA at the paper's sizes over one long sequence.
+
+    python tests/benchmarks/bench_meva_infer.py [--frames 10000] [--chunk-size 32]
+
+Ours: :func:`meva.training.video_module.predict_sequence` runs **all windows of the sequence
+batched** (at most ``--chunk-size`` windows per forward pass; W = 90, O = 10, the original's hard
+cuts), then :func:`~meva.training.video_module.sequence_outputs` turns the stitched pose and
+shape into common-14 joints. The reference is the original demo's loop: one window at a time
+through the network written in the original's structure (``bench_meva_train.reference_forward``:
+``nn.GRU``, a hand-stepped decoder with concatenation, the regressor concatenating at every
+iteration, full skinning), each window's kept frames copied out. Both run the same weights in
+eval mode under ``torch.no_grad``; the script checks that they give the same joints, and reports
+frames/s for each and their ratio. The reference loop can run on the first ``--loop-frames``
+frames only (its cost per frame does not depend on the length; 0 = the whole sequence).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+import warnings
+
+warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+
+import torch  # noqa: E402
+from bench_meva_train import paper_meva, reference_forward  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from meva.evaluation.windows import plan_windows  # noqa: E402
+from meva.geometry.body import BodyModel  # noqa: E402
+from meva.training.video_module import predict_sequence, sequence_outputs  # noqa: E402
+
+log = logging.getLogger("bench_meva_infer")
+
+
+def batched(model, features: torch.Tensor, args: argparse.Namespace) -> torch.Tensor:
+    """Ours: all windows batched, stitched, then forward kinematics → joints (N, 14, 3)."""
+    stitched = predict_sequence(model, features, args.window, args.overlap, "cut", args.chunk_size)
+    with torch.no_grad():
+        return sequence_outputs(model.body, stitched)["joints3d"]
+
+
+def one_window_loop(model, features: torch.Tensor, args: argparse.Namespace) -> torch.Tensor:
+    """The original demo: one window per forward pass, original structure, kept frames copied."""
+    plan = plan_windows(features.shape[0], args.window, args.overlap, "cut")
+    out = torch.empty(features.shape[0], 14, 3)
+    with torch.no_grad():
+        for start, piece in tqdm(zip(plan.starts, plan.pieces, strict=True), total=len(plan.starts),
+                                 desc="one window at a time", unit="window"):  # fmt: skip
+            joints = reference_forward(model, features[None, start : start + args.window])
+            frames = slice(start + piece.local_start, start + piece.local_stop)
+            out[frames] = joints["joints3d"][0, piece.local_start : piece.local_stop]
+    return out
+
+
+def main() -> None:
+    """Run the benchmark and log the figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=10_000)
+    parser.add_argument("--window", type=int, default=90)
+    parser.add_argument("--overlap", type=int, default=10)
+    parser.add_argument("--chunk-size", type=int, default=32)
+    parser.add_argument("--loop-frames", type=int, default=0, help="frames for the loop (0: all)")
+    parser.add_argument("--threads", type=int, default=0, help="torch threads (0: default)")
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    model = paper_meva(BodyModel.builtin()).eval()
+    features = torch.randn(args.frames, 2048, generator=torch.Generator().manual_seed(0))
+    loop_frames = args.loop_frames or args.frames
+    plan = plan_windows(args.frames, args.window, args.overlap, "cut")
+    log.info("MEVA at paper sizes, eval mode, %d threads; %d frames → %d windows of %d "
+             "(overlap %d, cut); batches of ≤ %d windows", torch.get_num_threads(), args.frames,
+             plan.num_windows, args.window, args.overlap, args.chunk_size)  # fmt: skip
+    batched(model, features[: 4 * args.window], args)  # warm-up
+
+    start = time.perf_counter()
+    ours = batched(model, features, args)
+    ours_s = time.perf_counter() - start
+    start = time.perf_counter()
+    ref = one_window_loop(model, features[:loop_frames], args)
+    ref_s = time.perf_counter() - start
+
+    # Same windows (when the loop covers the whole sequence) → same joints.
+    compare = ours[:loop_frames] if loop_frames == args.frames else None
+    if compare is not None:
+        err = (compare - ref).abs().max().item()
+        if err > 1e-4:
+            raise AssertionError(f"batched and one-window outputs differ by {err} m")
+        log.info("Same joints: max difference %.2e m", err)
+    ours_fps, ref_fps = args.frames / ours_s, loop_frames / ref_s
+    log.info("batched (ours):        %.1f s → %.0f frames/s", ours_s, ours_fps)
+    log.info("one window at a time:  %.1f s for %d frames → %.0f frames/s", ref_s, loop_frames,
+             ref_fps)  # fmt: skip
+    log.info("speed-up: %.2f×", ours_fps / ref_fps)
+
+
+if __name__ == "__main__":
+    main()

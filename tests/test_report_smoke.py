@@ -1,7 +1,8 @@
-"""CI smoke of the report, the whole path: ``python src/report.py run_missing=true`` runs two rows
-of Table 4 at ``trainer=ci`` sizes through ``python src/run.py -m`` (the Hydra launcher: one
-multirun ``+ablation=vme_only,no_pretrained_vae``), then writes the table; the Markdown and CSV
-must hold finite values for both rows, the protocol card, the paper's column and the keys."""
+"""CI smoke of the report, the whole path: ``python src/report.py run_missing=true`` runs two
+rows of Table 4 at ``experiment=ci trainer=ci`` sizes through ``python src/run.py -m`` (the Hydra
+launcher: one multirun ``+ablation=vme_only,no_pretrained_vae``), then writes the table; the
+Markdown and CSV must hold finite values for both rows, the protocol card, the paper's column
+and the keys."""
 
 from __future__ import annotations
 
@@ -15,23 +16,8 @@ from pathlib import Path
 from meva.store import RunStore
 
 ROOT = Path(__file__).resolve().parents[1]
-SPLITS = {"train": ("wild3d", "studio3d", "wild2d"), "val": ("wild", "studio"),
-          "test": ("wild", "studio")}  # fmt: skip
-TINY = [
-    "trainer=ci", "motion.subjects_per_split.train=3", "motion.subjects_per_split.val=1",
-    "motion.subjects_per_split.test=1", "motion.clips_per_subject=1", "motion.seconds=3",
-    "video.feature_dim=16", "video.backbone.hidden_dim=32",
-    *(f"video.splits.{split}.{name}.{key}={value}" for split, names in SPLITS.items()
-      for name in names for key, value in (("sequences", 2), ("frames", 40))),
-    "vae.model.window=12", "vae.model.latent_dim=4", "vae.model.encoder_hidden=8",
-    "vae.model.decoder_hidden=8", "vae.model.mlp_hidden=[8]", "vae.model.init_mlp_hidden=[8]",
-    "vae.train.batch_size=8", "vae.train.epoch_size=16", "vae.train.max_epochs=2",
-    "vae.train.max_steps=-1", "vae.train.check_val_every_n_epoch=1", "vae.train.val_windows=4",
-    "vae.eval.pca_windows=32",
-    "model.encoder.hidden_size=8", "model.regressor.hidden_dim=16",
-    "model.training.batch_size=4", "model.training.iters_per_epoch=3", "model.training.epochs=2",
-    "model.training.lr=1e-3", "model.training.eval_chunk_size=4",
-]  # fmt: skip
+# The project's tiny preset: every stage in seconds, numbers meaningless (conf/experiment/ci.yaml).
+TINY = ["experiment=ci", "trainer=ci"]
 ROWS = {"vme_only": "MEVA-VME only", "no_pretrained_vae": "MEVA-without using pretrained VAE"}
 PAPER = {"vme_only": (118.1, 73.7, 15.4), "no_pretrained_vae": (95.9, 59.7, 14.1)}
 
@@ -71,4 +57,7 @@ def test_report_runs_two_rows_and_writes_the_table(tmp_path: Path) -> None:
     card = next(line for line in md.splitlines() if line.startswith("- `wild: joints=common14"))
     assert "| pelvis=mid(2,3) | PA: pred→gt similarity | windows W=12 O=10 seam=cut |" in card
     assert card.endswith("| 80 frames, 2 sequences`")  # the protocol card, with its frames
-    assert "python src/run.py -m experiment=quickstart stage=all" in md  # the MEVA row's command
+    command = (
+        f"python src/run.py -m experiment=ci stage=all paths.root_dir={tmp_path} trainer=ci seed=0"
+    )
+    assert command in md.splitlines()  # the exact command of the row not run (MEVA)

@@ -13,10 +13,6 @@ from meva.report.failures import FailureRecorder, failure_path, read_failure
 from meva.report.results import lookup
 from meva.report.runner import FAILURE_CALLBACK, group_plans, missing_plans
 
-TINY_MOTION = ["trainer=ci", "motion.subjects_per_split.train=1", "motion.subjects_per_split.val=1",
-               "motion.subjects_per_split.test=1", "motion.clips_per_subject=1",
-               "motion.seconds=2"]  # fmt: skip
-
 
 def test_missing_runs_are_grouped_into_few_multiruns(composer, tmp_path) -> None:
     rows = {"vme_only": ["+ablation=vme_only"],
@@ -74,7 +70,8 @@ def test_the_callback_records_a_failed_jobs_error_for_its_unfinished_stages(comp
 def test_a_row_whose_run_fails_is_recorded_and_its_table_says_why(tmp_path: Path) -> None:
     """A real stage that fails (clips shorter than the VAE window), run in process."""
     settings = ReportSettings(
-        root=ROOT, overrides=(f"paths.root_dir={tmp_path}", *TINY_MOTION, "vae.model.window=500"),
+        root=ROOT, experiment="ci",
+        overrides=(f"paths.root_dir={tmp_path}", "trainer=ci", "vae.model.window=500"),
         tables=("table1_vae_reconstruction",), figures=(), run_missing=True, in_process=True,
         out_dir=tmp_path / "reports",
     )  # fmt: skip

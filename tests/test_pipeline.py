@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import re
+import shutil
 from pathlib import Path
 
 import pytest
@@ -104,9 +105,22 @@ def test_an_eval_only_change_reuses_the_trained_model(
     pipeline.run(_cfg(root))  # reused from the sweep above (or computed when run alone)
     caplog.clear()
     pipeline.run(_cfg(root, "eval.post_filter=average"))
-    outcomes = _outcomes(caplog)
-    assert outcomes["vae"] == "reused" and outcomes["video"] == "reused"
-    assert outcomes["eval"] == "computed"
+    # The trained video model is reused and only eval runs; the VAE is not even needed.
+    assert _outcomes(caplog) == {"video": "reused", "eval": "computed"}
+
+
+def test_a_finished_evaluation_does_not_need_its_upstream_artifacts(
+    root: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    cfg = _cfg(root, "seed=3")
+    pipeline.run(cfg)
+    vae, _, _ = pipeline.plan_stages(cfg)
+    shutil.rmtree(root / "runs" / "vae" / vae.key)
+    caplog.set_level(logging.INFO, logger="meva.pipeline")
+    caplog.clear()
+    pipeline.run(cfg)
+    assert _outcomes(caplog) == {"eval": "reused"}
+    assert not (root / "runs" / "vae" / vae.key).exists()
 
 
 def test_a_half_deleted_artifact_is_refused_until_force(

@@ -26,6 +26,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from meva.store import RunStore, run_stage, select, stage_key
+from meva.store.artifact import Status
 from meva.store.provenance import fingerprint_files
 
 log = logging.getLogger(__name__)
@@ -170,9 +171,22 @@ def run(cfg: DictConfig) -> float | None:
     if cfg.stage == "plan":
         return None
     done: dict[str, Any] = {}
+    # Upstream stages are only inputs: when a later stage is already done they are not needed
+    # (a deleted VAE artifact is not retrained to re-serve a finished evaluation).
+    finished = [
+        i for i, p in enumerate(plans) if store.artifact(p.stage, p.key).status == Status.DONE
+    ]
+    if finished and not cfg.force:
+        for p in plans[: finished[-1]]:
+            log.info("%s %s: not needed (a later stage is done)", p.stage, p.key)
+        plans = plans[finished[-1] :]
     for p in plans:
-        result = run_stage(store, p.stage, p.key, p.config, _stage_fn(cfg, p, done),
-                           force=bool(cfg.force), upstream=p.upstream)  # fmt: skip
+        # Built only when the stage computes: a reused stage needs no upstream artifacts.
+        def compute(artifact: Any, resume: bool, p: StagePlan = p) -> dict:
+            return _stage_fn(cfg, p, done)(artifact, resume)
+
+        result = run_stage(store, p.stage, p.key, p.config, compute, force=bool(cfg.force),
+                           upstream=p.upstream)  # fmt: skip
         log.info("%s %s: %s", p.stage, p.key, result.outcome.value)
         done[p.stage] = result
     last = done[plans[-1].stage]

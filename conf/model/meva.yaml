@@ -62,6 +62,6 @@ training:
   grad_clip_norm: null
   num_workers: 0
   # Windows per forward pass when validating/evaluating whole sequences.
-  eval_chunk_size: 32
+  eval_chunk_size: 64
   # Validate (and step the LR schedule) every n epochs.
   val_every_n_epochs: 1

@@ -45,7 +45,7 @@ training:
   lr_factor: 0.1
   grad_clip_norm: null
   num_workers: 0
-  eval_chunk_size: 32
+  eval_chunk_size: 64
   val_every_n_epochs: 1
   # The discriminator's Adam (VIBE's MOT_DISCR: lr 1e-4, weight decay 1e-4).
   disc_lr: 1.0e-4

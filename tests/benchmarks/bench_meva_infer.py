@@ -47,7 +47,7 @@ def one_window_loop(model, features: torch.Tensor, args: argparse.Namespace) -> 
     out = torch.empty(features.shape[0], 14, 3)
     with torch.no_grad():
         for start, piece in tqdm(zip(plan.starts, plan.pieces, strict=True), total=len(plan.starts),
-                                 desc="one window at a time", unit="window"):  # fmt: skip
+                                 desc="one window at a time", unit="window", disable=None):  # fmt: skip
             joints = reference_forward(model, features[None, start : start + args.window])
             frames = slice(start + piece.local_start, start + piece.local_stop)
             out[frames] = joints["joints3d"][0, piece.local_start : piece.local_stop]
@@ -60,7 +60,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=10_000)
     parser.add_argument("--window", type=int, default=90)
     parser.add_argument("--overlap", type=int, default=10)
-    parser.add_argument("--chunk-size", type=int, default=32)
+    parser.add_argument("--chunk-size", type=int, default=64)
     parser.add_argument("--loop-frames", type=int, default=0, help="frames for the loop (0: all)")
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: default)")
     args = parser.parse_args()

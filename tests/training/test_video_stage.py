@@ -108,6 +108,8 @@ def test_eval_stage_scores_every_test_set_with_the_protocol(root, trained) -> No
     out, _, _ = trained
     plain = video_stage.run_eval_stage(_cfg(root), root / "eval" / "plain", out / "model.pt")
     assert set(plain["test"]) == {"wild", "studio"}
+    # Sweeps optimise the validation number of the evaluated model, never a test number.
+    assert plain["optimized_metric"] == trained[1]["val"]["pa_mpjpe"]
     for metrics in plain["test"].values():
         for key in ("mpjpe", "pa_mpjpe", "accel_error", "pve", "mpjpe_occluded"):
             assert key in metrics and metrics[key] == metrics[key], key  # present, not NaN

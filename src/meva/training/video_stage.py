@@ -99,6 +99,13 @@ def _plain(cfg: Any) -> Any:
     return OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
 
 
+def _write_text(path: Path, text: str) -> None:
+    """Write atomically (temp file in the same folder, then rename): readers never see half."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
 # ----------------------------------------------------------------------------------------------
 # Building the model
 
@@ -466,9 +473,17 @@ def _check_training(training: Mapping[str, Any], seqlen: int, video_seqlen: int 
         )
 
 
-def _export(module: VideoLitModule, cfg: DictConfig, vae_cfg: dict[str, Any] | None,
-            feature_dim: int, path: Path, selected: str) -> None:  # fmt: skip
-    """Write the selected weights and what rebuilding them needs (``model.pt``, atomically)."""
+def _export(
+    module: VideoLitModule,
+    cfg: DictConfig,
+    vae_cfg: dict[str, Any] | None,
+    feature_dim: int,
+    path: Path,
+    selected: str,
+    val: dict[str, float],
+) -> None:
+    """Write the selected weights, what rebuilding them needs and their validation metrics
+    (``model.pt``, atomically)."""
     model = module.model
     payload = {
         "format": _MODEL_FORMAT,
@@ -477,6 +492,7 @@ def _export(module: VideoLitModule, cfg: DictConfig, vae_cfg: dict[str, Any] | N
         "body": _plain(cfg.body),
         "feature_dim": int(feature_dim),
         "selected": selected,
+        "val_metrics": {k: float(v) for k, v in val.items()},
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
     }
     tmp = path.with_name(f".{path.name}.tmp")
@@ -553,9 +569,9 @@ def run_video_stage(
     state = torch.load(chosen, map_location="cpu", weights_only=True)
     module.load_state_dict(state["state_dict"])
     selected = f"checkpoints/{chosen.name} (epoch {state['epoch']})"
-    _export(module, cfg, vae_cfg, feature_dim, out_dir / MODEL_FILE, selected)
     val = evaluate_sequences(model, val_sequences, validation_protocol(seqlen),
                              training["eval_chunk_size"])  # fmt: skip
+    _export(module, cfg, vae_cfg, feature_dim, out_dir / MODEL_FILE, selected, val["metrics"])
     frames = module.batches_this_session * training["batch_size"] * seqlen
     metrics = {
         "model": model_cfg["name"],
@@ -572,7 +588,7 @@ def run_video_stage(
         "train_frames_per_s": frames / train_seconds if train_seconds > 0 else float("nan"),
         "optimized_metric": val["metrics"]["pa_mpjpe"],
     }
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    _write_text(out_dir / "metrics.json", json.dumps(metrics, indent=2))
     log.info("Video stage done: selected %s, validation MPJPE %.1f / PA-MPJPE %.1f / ACC-ERR "
              "%.2f", selected, val["metrics"]["mpjpe"], val["metrics"]["pa_mpjpe"],
              val["metrics"]["accel_error"])  # fmt: skip
@@ -653,13 +669,15 @@ def run_eval_stage(
         "selected": meta["selected"],
         "protocol": protocol.card(),
         "test": {k: v["metrics"] for k, v in results.items()},
-        "optimized_metric": results[next(iter(results))]["metrics"]["pa_mpjpe"],
+        "val": meta["val_metrics"],
+        # A sweep optimises the validation PA-MPJPE of the evaluated model, never a test number.
+        "optimized_metric": meta["val_metrics"]["pa_mpjpe"],
     }
-    (out_dir / "per_sequence.json").write_text(json.dumps(
+    _write_text(out_dir / "per_sequence.json", json.dumps(
         {k: {"per_sequence": v["per_sequence"], "card": v["card"], "pve": v["pve"]}
          for k, v in results.items()}, indent=1))  # fmt: skip
-    (out_dir / "metrics.md").write_text(format_eval_table(summary["test"], protocol.card()))
-    (out_dir / "metrics.json").write_text(json.dumps(summary, indent=2))
+    _write_text(out_dir / "metrics.md", format_eval_table(summary["test"], protocol.card()))
+    _write_text(out_dir / "metrics.json", json.dumps(summary, indent=2))
     return summary
 
 

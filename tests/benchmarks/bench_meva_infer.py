@@ -1,6 +1,6 @@
 """Inference throughput of MEVA at the paper's sizes over one long sequence.
 
-    python tests/benchmarks/bench_meva_infer.py [--frames 10000] [--chunk-size 32]
+    python tests/benchmarks/bench_meva_infer.py [--frames 10000] [--chunk-size 64]
 
 Ours: :func:`meva.training.video_module.predict_sequence` runs **all windows of the sequence
 batched** (at most ``--chunk-size`` windows per forward pass; W = 90, O = 10, the original's hard

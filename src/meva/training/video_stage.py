@@ -88,7 +88,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 MODEL_FILE = "model.pt"
-_MODEL_FORMAT = "meva-video-model/1"
+_MODEL_FORMAT = "meva-video-model/2"
 _TRAINER_KEYS_OWNED = ("max_epochs", "max_steps", "callbacks", "logger", "default_root_dir",
                        "check_val_every_n_epoch", "reload_dataloaders_every_n_epochs",
                        "gradient_clip_val")  # fmt: skip
@@ -640,6 +640,9 @@ def run_eval_stage(
             f"config has body {_plain(cfg.body)}; evaluate with the training body"
         )
     protocol = Protocol.from_mapping(_plain(cfg.eval))
+    if protocol.window != model.seqlen:
+        log.warning("eval.window=%d differs from the window the model was trained on "
+                    "(model.seqlen=%d)", protocol.window, model.seqlen)  # fmt: skip
     limit = _max_window(model)
     if limit is not None and protocol.window > limit:
         raise ValueError(

@@ -376,7 +376,7 @@ def evaluate_sequences(
     evaluated, occluded = [], {}
     from tqdm import tqdm
 
-    for seq in tqdm(sequences, desc="evaluate", unit="seq", disable=not progress):
+    for seq in tqdm(sequences, desc="evaluate", unit="seq", disable=None if progress else True):
         gt = getattr(seq, key)
         if gt is None:
             raise ValueError(f"sequence {seq.dataset}/{seq.name}: no {key} labels to score")

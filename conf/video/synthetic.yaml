@@ -13,7 +13,7 @@ betas_std: 1.0
 bbox_scale: 1.2
 # Training windows: length, the 2D share of each batch (paper 0.6: 19 of 32) and whether an
 # extra end-aligned window covers the tail frames a regular stride leaves out.
-seqlen: ${model.seqlen}
+seqlen: 90
 data_2d_ratio: 0.6
 tail_window: true
 

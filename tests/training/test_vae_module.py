@@ -92,6 +92,16 @@ def test_window_curriculum_crops_contiguous_subwindows() -> None:
         _module(window_curriculum=[[0, 9]]).current_window(0, 6)
     with pytest.raises(ValueError, match="from_step must increase"):
         _module(window_curriculum=[[5, 3], [5, 6]])
+    with pytest.raises(ValueError, match="lr_scale > 0"):
+        _module(window_curriculum=[[0, 3, 0.0]])
+
+
+def test_curriculum_lr_scale_multiplies_the_schedule() -> None:
+    module = _module(window_curriculum=[[0, 3], [10, 6, 0.25]],
+                     schedule=dict(interval="step", constant=15, total=20))  # fmt: skip
+    assert module.lr_factor(9) == 1.0
+    assert module.lr_factor(10) == 0.25
+    assert module.lr_factor(18) == pytest.approx(0.25 * (1 - 3 / 6))
 
 
 def test_nan_batch_fails_with_a_clear_message() -> None:

@@ -14,9 +14,11 @@ Optimisation (§1.6): Adam (default betas, no weight decay), gradient norm clipp
 learning rate constant for ``constant`` schedule units (epochs or steps) and then decaying
 linearly, factor ``1 − (u − constant) / (total − constant + 1)``.
 
-Short-window curriculum (a lever): ``window_curriculum`` lists ``(from_step, window)`` pairs;
-while it is active every training window is cropped to a random sub-window of that length
-(a per-sample start), so the decoder learns short horizons first.
+Short-window curriculum (a lever): ``window_curriculum`` lists ``[from_step, window]`` or
+``[from_step, window, lr_scale]`` entries; from that optimiser step on every training window is
+cropped to a random sub-window of that length (a per-sample start), so the decoder learns short
+horizons first, and the learning rate is multiplied by ``lr_scale`` (default 1; it takes effect
+at the schedule's interval, so use ``interval: step`` with it).
 """
 
 from __future__ import annotations
@@ -102,20 +104,24 @@ class Schedule:
 
 @dataclass(frozen=True)
 class CurriculumStage:
-    """From optimiser step ``from_step`` on, train on random ``window``-frame crops."""
+    """From optimiser step ``from_step`` on, train on random ``window``-frame crops at
+    ``lr_scale`` × the scheduled learning rate."""
 
     from_step: int
     window: int
+    lr_scale: float = 1.0
 
 
-def _curriculum(stages: Sequence[Sequence[int]] | None) -> tuple[CurriculumStage, ...]:
+def _curriculum(stages: Sequence[Sequence[float]] | None) -> tuple[CurriculumStage, ...]:
     out = []
     for item in stages or ():
-        if len(item) != 2:
+        if len(item) not in (2, 3) or (len(item) == 3 and not float(item[2]) > 0):
             raise ValueError(
-                f"vae.train.window_curriculum: expected [from_step, window] pairs, got {item!r}"
+                "vae.train.window_curriculum: expected [from_step, window] or [from_step, "
+                f"window, lr_scale > 0] entries, got {item!r}"
             )
-        out.append(CurriculumStage(int(item[0]), int(item[1])))
+        scale = float(item[2]) if len(item) == 3 else 1.0
+        out.append(CurriculumStage(int(item[0]), int(item[1]), scale))
     if any(b.from_step <= a.from_step for a, b in itertools.pairwise(out)):
         raise ValueError("vae.train.window_curriculum: from_step must increase strictly")
     if any(s.window < 2 for s in out):
@@ -148,7 +154,7 @@ class VAELitModule(lightning.LightningModule):
         grad_clip_norm: float = 5.0,
         schedule: dict[str, Any] | None = None,
         loss: dict[str, Any] | None = None,
-        window_curriculum: Sequence[Sequence[int]] | None = None,
+        window_curriculum: Sequence[Sequence[float]] | None = None,
     ) -> None:
         super().__init__()
         model = dict(model)
@@ -182,6 +188,15 @@ class VAELitModule(lightning.LightningModule):
         total = w.recon_weight * mse + w.root_weight * mse_root + beta * kld
         return {"loss": total, "mse": mse, "mse_root": mse_root, "kld": kld,
                 "beta": torch.tensor(beta)}  # fmt: skip
+
+    def lr_factor(self, unit: int) -> float:
+        """The schedule's factor times the curriculum's lr_scale (``unit`` in schedule units)."""
+        scale = 1.0
+        if self.hyper.schedule.interval == "step":
+            for stage in self.hyper.curriculum:
+                if unit >= stage.from_step:
+                    scale = stage.lr_scale
+        return self.hyper.schedule.factor(unit) * scale
 
     def current_window(self, step: int, full: int) -> int:
         """The training window length at ``step`` (the curriculum's, else the batch's own)."""
@@ -249,7 +264,7 @@ class VAELitModule(lightning.LightningModule):
 
     def configure_optimizers(self) -> dict:
         opt = torch.optim.Adam(self.parameters(), lr=self.hyper.lr)
-        sched = torch.optim.lr_scheduler.LambdaLR(opt, self.hyper.schedule.factor)
+        sched = torch.optim.lr_scheduler.LambdaLR(opt, self.lr_factor)
         interval = self.hyper.schedule.interval
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": interval}}
 

@@ -23,6 +23,7 @@ loss:
   root_dims: 6
   space: raw  # raw | normalized (squared error on standardised dims)
   kl_warmup_steps: 0  # linear β ramp over this many steps (0 = off)
+  initial_weight: 0.0  # weight of Σ(predicted first frame − X_0)² / B (VAErecV2; 0 = off)
 optim:
   lr: 1.0e-4  # Adam, default betas, no weight decay (vae_rec_1: 3e-4)
   grad_clip_norm: 5.0

@@ -115,3 +115,14 @@ def test_nan_batch_fails_with_a_clear_message() -> None:
 def test_misspelled_model_key_is_rejected() -> None:
     with pytest.raises(TypeError, match="latent_dimm"):
         VAELitModule(model={**TINY, "latent_dimm": 3})
+
+
+def test_initial_frame_term_anchors_the_predicted_first_frame() -> None:
+    out, x = _hand_case()
+    out = VAEOutput(recon=out.recon, mu=out.mu, logvar=out.logvar, z=out.z,
+                    initial=torch.full((2, 12), 0.5, dtype=torch.float64))  # fmt: skip
+    base = _module().loss_terms(out, x, step=0)
+    assert "mse_initial" not in base  # off by default (the paper's loss)
+    terms = _module(loss=dict(initial_weight=2.0)).loss_terms(out, x, step=0)
+    assert terms["mse_initial"].item() == pytest.approx(2 * 12 * 0.25 / 2)
+    assert terms["loss"].item() == pytest.approx(base["loss"].item() + 2.0 * 3.0)

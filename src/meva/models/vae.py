@@ -264,12 +264,14 @@ def _check_size(name: str, value: object, *, even: bool = False) -> int:
 @dataclass(frozen=True)
 class VAEOutput:
     """What :meth:`MotionVAE.forward` returns: ``recon`` (B, T, P) raw 6D, ``mu`` and
-    ``logvar`` (B, latent_dim), ``z`` (B, latent_dim) the code that was decoded."""
+    ``logvar`` (B, latent_dim), ``z`` (B, latent_dim) the code that was decoded, and
+    ``initial`` (B, P) raw 6D, the decoder's first "previous" frame (given or predicted)."""
 
     recon: torch.Tensor
     mu: torch.Tensor
     logvar: torch.Tensor
     z: torch.Tensor
+    initial: torch.Tensor | None = None
 
 
 class MotionVAE(nn.Module):
@@ -408,9 +410,12 @@ class MotionVAE(nn.Module):
         ``first_frame`` (B, P) raw 6D is required for ``"given"`` (VAErec; the first output is
         predicted from it, as the original) and must be None for ``"predicted"``.
         """
+        return self._decode(z, steps, self._initial_frame(z, first_frame))[0]
+
+    def _initial_frame(self, z: torch.Tensor, first_frame: torch.Tensor | None) -> torch.Tensor:
+        """The decoder's first "previous" frame (B, P) in model space: given or predicted."""
         if z.dim() != 2 or z.shape[-1] != self.latent_dim:
             raise ValueError(f"z: expected (B, {self.latent_dim}), got {tuple(z.shape)}")
-        steps = self.window if steps is None else _check_size("steps", steps)
         if self.initial_frame == "given":
             if first_frame is None or first_frame.shape != (z.shape[0], self.pose_dim):
                 got = None if first_frame is None else tuple(first_frame.shape)
@@ -418,14 +423,19 @@ class MotionVAE(nn.Module):
                     f"first_frame: VAErec (initial_frame='given') needs a ({z.shape[0]}, "
                     f"{self.pose_dim}) first frame, got {got}"
                 )
-            x0 = self.to_model_space(first_frame)
-        else:
-            if first_frame is not None:
-                raise ValueError(
-                    "first_frame: VAErecV2 (initial_frame='predicted') predicts its first frame "
-                    "from z; pass first_frame=None"
-                )
-            x0 = self.init_pose_out(self.init_pose_mlp(z))
+            return self.to_model_space(first_frame)
+        if first_frame is not None:
+            raise ValueError(
+                "first_frame: VAErecV2 (initial_frame='predicted') predicts its first frame "
+                "from z; pass first_frame=None"
+            )
+        return self.init_pose_out(self.init_pose_mlp(z))
+
+    def _decode(
+        self, z: torch.Tensor, steps: int | None, x0: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Poses (B, steps, P) and the initial frame (B, P), both raw 6D, from model-space x0."""
+        steps = self.window if steps is None else _check_size("steps", steps)
         cell = self.decoder_cell
         P = self.pose_dim
         z_proj = torch.addmm(cell.bias_ih, z, cell.weight_ih[:, P:].t())
@@ -439,12 +449,12 @@ class MotionVAE(nn.Module):
             x0, z_proj, h0, cell.weight_ih[:, :P], cell.weight_hh, cell.bias_hh,
             self.decoder_out.weight, self.decoder_out.bias, steps, self.delta_decoding, *mlp,
         )  # fmt: skip
-        return self.from_model_space(ys.transpose(0, 1))
+        return self.from_model_space(ys.transpose(0, 1)), self.from_model_space(x0)
 
     def forward(self, x: torch.Tensor) -> VAEOutput:
         """Encode windows (B, T, P), sample z (μ in eval mode), decode T frames."""
         mu, logvar = self.encode(x)
         z = self.reparameterize(mu, logvar)
         first = x[:, 0] if self.initial_frame == "given" else None
-        recon = self.decode(z, steps=x.shape[1], first_frame=first)
-        return VAEOutput(recon=recon, mu=mu, logvar=logvar, z=z)
+        recon, initial = self._decode(z, x.shape[1], self._initial_frame(z, first))
+        return VAEOutput(recon=recon, mu=mu, logvar=logvar, z=z, initial=initial)

@@ -8,7 +8,8 @@ Loss (MEVA_REFERENCE §1.5), per batch of B windows (B, T, 144):
 with the paper's weights w_rec = 1, w_root = 20, β = 0.1 (each a config value). Optional levers,
 off in the paper recipe: ``space="normalized"`` measures the squared error on per-dimension
 standardised poses (the model's normalisation statistics); ``kl_warmup_steps`` ramps β linearly
-from 0 over that many optimiser steps.
+from 0 over that many optimiser steps; ``initial_weight`` adds w_init · Σ(x_init − X_0)² / B,
+which anchors VAErecV2's predicted first "previous" frame on the window's first frame.
 
 Optimisation (§1.6): Adam (default betas, no weight decay), gradient norm clipped to 5, a
 learning rate constant for ``constant`` schedule units (epochs or steps) and then decaying
@@ -59,11 +60,12 @@ class LossWeights:
     root_dims: int = 6
     space: Literal["raw", "normalized"] = "raw"
     kl_warmup_steps: int = 0
+    initial_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if self.space not in ("raw", "normalized"):
             raise ValueError(f"vae.loss.space: expected 'raw' or 'normalized', got {self.space!r}")
-        for name in ("recon_weight", "root_weight", "kld_weight"):
+        for name in ("recon_weight", "root_weight", "kld_weight", "initial_weight"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"vae.loss.{name}: expected >= 0, got {getattr(self, name)}")
         if self.root_dims < 0 or self.kl_warmup_steps < 0:
@@ -186,8 +188,15 @@ class VAELitModule(lightning.LightningModule):
         kld = kl_divergence(out.mu, out.logvar)
         beta = w.beta(step)
         total = w.recon_weight * mse + w.root_weight * mse_root + beta * kld
-        return {"loss": total, "mse": mse, "mse_root": mse_root, "kld": kld,
-                "beta": torch.tensor(beta)}  # fmt: skip
+        terms = {"loss": total, "mse": mse, "mse_root": mse_root, "kld": kld,
+                 "beta": torch.tensor(beta)}  # fmt: skip
+        if w.initial_weight > 0 and out.initial is not None:
+            d0 = out.initial - x[:, 0]
+            if w.space == "normalized":
+                d0 = d0 / self.vae.pose_std
+            terms["mse_initial"] = d0.pow(2).sum() / B
+            terms["loss"] = total + w.initial_weight * terms["mse_initial"]
+        return terms
 
     def lr_factor(self, unit: int) -> float:
         """The schedule's factor times the curriculum's lr_scale (``unit`` in schedule units)."""

@@ -15,6 +15,7 @@ vae:
     init_mlp_hidden: [256]
     delta_decoding: true
     normalize: true
+    decoder_initial_hidden: latent
   loss:
     kld_weight: 0.01
     kl_warmup_steps: 300
@@ -33,3 +34,18 @@ vae:
     val_windows: 256
   eval:
     pca_windows: 4096
+
+# The video model at quickstart sizes: narrower encoder and regressor than the paper's (1024),
+# a short budget (120 steps) and a learning rate raised for it (the paper: 5e-5 over 50,000 steps).
+model:
+  encoder:
+    hidden_size: 256
+  regressor:
+    hidden_dim: 512
+  init_mlp_hidden: 128
+  training:
+    lr: 1.0e-3
+    batch_size: 16
+    iters_per_epoch: 40
+    epochs: 3
+    eval_chunk_size: 64

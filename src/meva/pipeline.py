@@ -144,6 +144,11 @@ def _stage_fn(cfg: DictConfig, plan: StagePlan, done: Mapping[str, Any]) -> Call
         vae_ckpt = None
         if "vae" in plan.upstream:
             vae = done["vae"]
+            if not vae.metrics.get("checkpoint"):
+                raise ValueError(
+                    f"the vae stage {vae.key} saved no checkpoint (its budget, vae.train.max_steps,"
+                    " ended before the first epoch did); give it at least one epoch"
+                )
             vae_ckpt = vae.artifact.path / str(vae.metrics["checkpoint"])
         return lambda artifact, resume: run_video_stage(cfg, artifact.path, resume, vae_ckpt)
     from meva.training.video_stage import run_eval_stage

@@ -11,3 +11,19 @@ body_demo:
 vae:
   eval:
     pca_windows: 8192
+
+# The video benchmark at the paper's feature size (ResNet-50's 2048-d pooled features) and with
+# more filmed sequences; the video model keeps its paper defaults (conf/model/*.yaml).
+video:
+  feature_dim: 2048
+  splits:
+    train:
+      wild3d: {sequences: 120}
+      studio3d: {sequences: 240}
+      wild2d: {sequences: 400}
+    val:
+      wild: {sequences: 40}
+      studio: {sequences: 40}
+    test:
+      wild: {sequences: 40}
+      studio: {sequences: 40}

@@ -19,6 +19,7 @@ vae:
   loss:
     kld_weight: 0.01
     kl_warmup_steps: 300
+    initial_weight: 10.0
   optim:
     lr: 3.0e-3
   schedule:

@@ -46,8 +46,10 @@ def one_window_loop(model, features: torch.Tensor, args: argparse.Namespace) -> 
     plan = plan_windows(features.shape[0], args.window, args.overlap, "cut")
     out = torch.empty(features.shape[0], 14, 3)
     with torch.no_grad():
-        for start, piece in tqdm(zip(plan.starts, plan.pieces, strict=True), total=len(plan.starts),
-                                 desc="one window at a time", unit="window", disable=None):  # fmt: skip
+        windows = zip(plan.starts, plan.pieces, strict=True)
+        bar = tqdm(windows, total=len(plan.starts), desc="one window at a time", unit="window",
+                   disable=None)  # fmt: skip
+        for start, piece in bar:
             joints = reference_forward(model, features[None, start : start + args.window])
             frames = slice(start + piece.local_start, start + piece.local_stop)
             out[frames] = joints["joints3d"][0, piece.local_start : piece.local_stop]

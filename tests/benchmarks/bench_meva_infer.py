@@ -11,7 +11,9 @@ through the network written in the original's structure (``bench_meva_train.refe
 iteration, full skinning), each window's kept frames copied out. Both run the same weights in
 eval mode under ``torch.no_grad``; the script checks that they give the same joints, and reports
 frames/s for each and their ratio. The reference loop can run on the first ``--loop-frames``
-frames only (its cost per frame does not depend on the length; 0 = the whole sequence).
+frames only (its cost per frame does not depend on the length; 0 = the whole sequence). The
+machine is shared, so the process's CPU time is reported too (with more than one thread it
+includes the threads' busy waiting).
 """
 
 from __future__ import annotations
@@ -78,12 +80,12 @@ def main() -> None:
              plan.num_windows, args.window, args.overlap, args.chunk_size)  # fmt: skip
     batched(model, features[: 4 * args.window], args)  # warm-up
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     ours = batched(model, features, args)
-    ours_s = time.perf_counter() - start
-    start = time.perf_counter()
+    ours_s, ours_cpu = time.perf_counter() - start, time.process_time() - cpu
+    start, cpu = time.perf_counter(), time.process_time()
     ref = one_window_loop(model, features[:loop_frames], args)
-    ref_s = time.perf_counter() - start
+    ref_s, ref_cpu = time.perf_counter() - start, time.process_time() - cpu
 
     # Same windows (when the loop covers the whole sequence) → same joints.
     compare = ours[:loop_frames] if loop_frames == args.frames else None
@@ -93,10 +95,12 @@ def main() -> None:
             raise AssertionError(f"batched and one-window outputs differ by {err} m")
         log.info("Same joints: max difference %.2e m", err)
     ours_fps, ref_fps = args.frames / ours_s, loop_frames / ref_s
-    log.info("batched (ours):        %.1f s → %.0f frames/s", ours_s, ours_fps)
-    log.info("one window at a time:  %.1f s for %d frames → %.0f frames/s", ref_s, loop_frames,
-             ref_fps)  # fmt: skip
-    log.info("speed-up: %.2f×", ours_fps / ref_fps)
+    log.info("batched (ours):        %.1f s → %.0f frames/s (%.1f CPU-s)", ours_s, ours_fps,
+             ours_cpu)  # fmt: skip
+    log.info("one window at a time:  %.1f s for %d frames → %.0f frames/s (%.1f CPU-s)", ref_s,
+             loop_frames, ref_fps, ref_cpu)  # fmt: skip
+    log.info("speed-up: %.2f× wall, %.2f× CPU time", ours_fps / ref_fps,
+             (ref_cpu / loop_frames) / (ours_cpu / args.frames))  # fmt: skip
 
 
 if __name__ == "__main__":

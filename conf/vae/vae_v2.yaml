@@ -16,6 +16,7 @@ model:
   delta_decoding: false
   normalize: false
   decoder_initial_hidden: zeros  # zeros (the original) | latent (h_0 = tanh(W z + b))
+  decoder_time_periods: []  # frames; sin/cos(2π t / period) of the step as extra decoder input
 loss:
   recon_weight: 1.0  # summed squared error / B
   root_weight: 20.0  # + root 6D squared error / B (root total weight 21)

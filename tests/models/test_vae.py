@@ -35,8 +35,10 @@ def _reference_forward(model: MotionVAE, x: torch.Tensor, z: torch.Tensor) -> tu
     else:
         hidden = x.new_zeros(x.shape[0], model.decoder_cell.hidden_size)
     frames = []
-    for _ in range(x.shape[1]):
-        hidden = model.decoder_cell(torch.cat([prev, z], dim=1), hidden)
+    time = model.time_features(x.shape[1], x) if model.decoder_time_periods else None
+    for t in range(x.shape[1]):
+        inputs = [prev, z] if time is None else [prev, z, time[t].expand(x.shape[0], -1)]
+        hidden = model.decoder_cell(torch.cat(inputs, dim=1), hidden)
         step = model.decoder_out(model.decoder_mlp(hidden))
         prev = prev + step if model.delta_decoding else step
         frames.append(prev)
@@ -52,14 +54,16 @@ def _tiny(**overrides) -> MotionVAE:
 
 
 @pytest.mark.parametrize(
-    ("initial_frame", "delta", "normalize", "hidden"),
-    [("given", False, False, "zeros"), ("predicted", False, False, "zeros"),
-     ("given", True, True, "latent"), ("predicted", True, False, "latent"),
-     ("predicted", False, True, "zeros"), ("predicted", True, True, "latent")],
+    ("initial_frame", "delta", "normalize", "hidden", "periods"),
+    [("given", False, False, "zeros", ()), ("predicted", False, False, "zeros", ()),
+     ("given", True, True, "latent", (5.0,)), ("predicted", True, False, "latent", ()),
+     ("predicted", False, True, "zeros", (3.0, 8.0)), ("predicted", True, True, "latent", ())],
 )  # fmt: skip
-def test_matches_plain_reference_values_and_gradients(initial_frame, delta, normalize, hidden):
+def test_matches_plain_reference_values_and_gradients(
+    initial_frame, delta, normalize, hidden, periods
+) -> None:
     model = _tiny(initial_frame=initial_frame, delta_decoding=delta, normalize=normalize,
-                  decoder_initial_hidden=hidden)  # fmt: skip
+                  decoder_initial_hidden=hidden, decoder_time_periods=periods)  # fmt: skip
     if normalize:
         model.set_normalization(torch.linspace(-0.5, 0.5, 12), torch.linspace(0.2, 2.0, 12))
     x = torch.randn(3, 7, 12, dtype=torch.float64)
@@ -98,6 +102,9 @@ def test_fused_functions_pass_gradcheck() -> None:
     for delta in (False, True):
         fn = lambda *a, d=delta: _AutoregressiveDecode.apply(*a[:8], 6, d, *a[8:])  # noqa: E731
         assert torch.autograd.gradcheck(fn, (*args, *mlp))
+    per_step = (args[0], rnd(6, B, 3 * H), *args[2:])  # time-varying input projection
+    fn = lambda *a: _AutoregressiveDecode.apply(*a[:8], 6, True, *a[8:])  # noqa: E731
+    assert torch.autograd.gradcheck(fn, (*per_step, *mlp))
 
 
 def test_eval_mode_uses_mu_and_training_mode_samples() -> None:
@@ -134,5 +141,7 @@ def test_bad_constructor_arguments_are_named() -> None:
         MotionVAE(latent_dim=0)
     with pytest.raises(ValueError, match="decoder_initial_hidden"):
         MotionVAE(decoder_initial_hidden="random")
+    with pytest.raises(ValueError, match="decoder_time_periods"):
+        MotionVAE(decoder_time_periods=[30, 0])
     with pytest.raises(ValueError, match="set_normalization"):
         MotionVAE().set_normalization(torch.zeros(144), torch.zeros(144))

@@ -25,7 +25,8 @@ Optional levers (all off in the paper recipe; see ``docs/vae.md`` for what each 
   ((x − mean) / std, buffers set from training windows by :meth:`MotionVAE.set_normalization`);
   outputs are mapped back, so callers always see raw 6D;
 - ``decoder_initial_hidden="latent"``: the decoder GRU starts from h_0 = tanh(W z + b) instead of
-  zeros.
+  zeros;
+- ``decoder_time_periods``: the decoder input also gets sin/cos(2π t / period) of the step t.
 
 Speed: the encoder's input projection is one matrix product for all frames and both
 directions; both recurrences run in custom autograd functions that precompute the z part of the
@@ -151,7 +152,8 @@ class _AutoregressiveDecode(torch.autograd.Function):
     """The decoder loop: GRU cell on [x_{t−1}, z] → MLP (tanh) → linear → x_t, for T steps.
 
     Inputs: x0 (B, P) the first previous pose; z_proj (B, 3H) = W_ih[:, P:] z + b_ih, computed
-    once per sequence; h0 (B, H) the initial hidden state; w_x (3H, P) = W_ih[:, :P];
+    once per sequence (or (T, B, 3H) when the input also has per-step features); h0 (B, H) the
+    initial hidden state; w_x (3H, P) = W_ih[:, :P];
     w_hh (3H, H); b_hh (3H,); out_w (P, K); out_b (P,); ``steps``; ``delta`` (x_t = x_{t−1} +
     out); then the MLP's (weight, bias) pairs.
     Returns the poses (T, B, P).
@@ -178,7 +180,7 @@ class _AutoregressiveDecode(torch.autograd.Function):
         weights_t = [w.t().contiguous() for w in weights]
         x = x0
         for t in range(steps):
-            torch.addmm(z_proj, x, w_x_t, out=gi)
+            torch.addmm(z_proj if z_proj.dim() == 2 else z_proj[t], x, w_x_t, out=gi)
             torch.addmm(b_hh, hs[t], w_hh_t, out=gh_all[t])
             _gru_gates(gi, gh_all[t], hs[t], ru_all[t], n_all[t], hs[t + 1])
             a = hs[t + 1]
@@ -191,6 +193,7 @@ class _AutoregressiveDecode(torch.autograd.Function):
             x = ys[t]
         ctx.save_for_backward(x0, ys, hs, gh_all, ru_all, n_all, w_x, w_hh, out_w, *weights, *acts)
         ctx.delta = delta
+        ctx.per_step_input = z_proj.dim() == 3
         ctx.num_layers = len(weights)
         return ys
 
@@ -237,7 +240,7 @@ class _AutoregressiveDecode(torch.autograd.Function):
         d_b_hh = _rows(g_gh).sum(0)
         x_prev = torch.cat([x0.unsqueeze(0), ys[:-1]], dim=0)
         d_w_x = _rows(g_gi).t() @ _rows(x_prev)
-        d_z_proj = g_gi.sum(0)
+        d_z_proj = g_gi if ctx.per_step_input else g_gi.sum(0)
         return g_x, d_z_proj, carry, d_w_x, d_w_hh, d_b_hh, d_out_w, d_out_b, None, None, *d_mlp
 
 
@@ -291,6 +294,8 @@ class MotionVAE(nn.Module):
         normalize: work on per-dimension standardised poses (a quickstart lever).
         decoder_initial_hidden: ``"zeros"`` (the original) or ``"latent"``: h_0 = tanh(W z + b),
             so the decoder does not spend its first steps warming up (a quickstart lever).
+        decoder_time_periods: periods (frames) of sin/cos features of the step index added to
+            the decoder input, an oscillator basis for periodic motion (a lever; () = off).
     """
 
     def __init__(
@@ -306,6 +311,7 @@ class MotionVAE(nn.Module):
         delta_decoding: bool = False,
         normalize: bool = False,
         decoder_initial_hidden: Literal["zeros", "latent"] = "zeros",
+        decoder_time_periods: tuple[float, ...] | list[float] = (),
     ) -> None:
         super().__init__()
         if initial_frame not in INITIAL_FRAME_MODES:
@@ -328,6 +334,12 @@ class MotionVAE(nn.Module):
         self.delta_decoding = bool(delta_decoding)
         self.normalize = bool(normalize)
         self.decoder_initial_hidden = decoder_initial_hidden
+        self.decoder_time_periods = tuple(float(p) for p in decoder_time_periods)
+        if any(not p > 0 for p in self.decoder_time_periods):
+            raise ValueError(
+                f"decoder_time_periods: expected positive periods in frames, got "
+                f"{list(decoder_time_periods)}"
+            )
         enc = _check_size("encoder_hidden", encoder_hidden, even=True)
         dec = _check_size("decoder_hidden", decoder_hidden)
 
@@ -335,7 +347,8 @@ class MotionVAE(nn.Module):
         self.encoder_mlp = _mlp(enc, mlp_hidden, nn.Tanh)
         self.mu_head = nn.Linear(mlp_hidden[-1], latent_dim)
         self.logvar_head = nn.Linear(mlp_hidden[-1], latent_dim)
-        self.decoder_cell = nn.GRUCell(pose_dim + latent_dim, dec)
+        time_dim = 2 * len(self.decoder_time_periods)
+        self.decoder_cell = nn.GRUCell(pose_dim + latent_dim + time_dim, dec)
         self.decoder_mlp = _mlp(dec, mlp_hidden, nn.Tanh)
         self.decoder_out = nn.Linear(mlp_hidden[-1], pose_dim)
         if decoder_initial_hidden == "latent":
@@ -412,6 +425,13 @@ class MotionVAE(nn.Module):
         """
         return self._decode(z, steps, self._initial_frame(z, first_frame))[0]
 
+    def time_features(self, steps: int, like: torch.Tensor) -> torch.Tensor:
+        """(steps, 2K) [sin, cos](2π t / period) for each of ``decoder_time_periods`` (frames)."""
+        t = torch.arange(steps, dtype=like.dtype, device=like.device).unsqueeze(1)
+        periods = torch.as_tensor(self.decoder_time_periods, dtype=like.dtype, device=like.device)
+        angle = 2.0 * torch.pi * t / periods
+        return torch.cat([torch.sin(angle), torch.cos(angle)], dim=1)
+
     def _initial_frame(self, z: torch.Tensor, first_frame: torch.Tensor | None) -> torch.Tensor:
         """The decoder's first "previous" frame (B, P) in model space: given or predicted."""
         if z.dim() != 2 or z.shape[-1] != self.latent_dim:
@@ -438,7 +458,11 @@ class MotionVAE(nn.Module):
         steps = self.window if steps is None else _check_size("steps", steps)
         cell = self.decoder_cell
         P = self.pose_dim
-        z_proj = torch.addmm(cell.bias_ih, z, cell.weight_ih[:, P:].t())
+        L = self.latent_dim
+        z_proj = torch.addmm(cell.bias_ih, z, cell.weight_ih[:, P : P + L].t())
+        if self.decoder_time_periods:
+            time_proj = self.time_features(steps, z) @ cell.weight_ih[:, P + L :].t()  # (T, 3H)
+            z_proj = z_proj.unsqueeze(0) + time_proj.unsqueeze(1)
         mlp = [p for layer in self.decoder_mlp if isinstance(layer, nn.Linear) for p in
                (layer.weight, layer.bias)]  # fmt: skip
         if self.decoder_initial_hidden == "latent":

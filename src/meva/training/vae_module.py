@@ -42,7 +42,7 @@ __all__ = ["CurriculumStage", "LossWeights", "Schedule", "VAELitModule", "kl_div
 
 ARCH_KEYS = ("pose_dim", "latent_dim", "encoder_hidden", "decoder_hidden", "mlp_hidden",
              "init_mlp_hidden", "initial_frame", "delta_decoding", "normalize",
-             "decoder_initial_hidden")  # fmt: skip
+             "decoder_initial_hidden", "decoder_time_periods")  # fmt: skip
 
 
 def kl_divergence(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:

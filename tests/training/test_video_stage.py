@@ -186,3 +186,14 @@ def test_eval_rejects_windows_and_features_the_model_cannot_run(root, trained) -
                                    out / "model.pt")  # fmt: skip
     with pytest.raises(FileNotFoundError, match="stage=video"):
         video_stage.run_eval_stage(_cfg(root), root / "eval" / "m", root / "missing.pt")
+
+
+def test_unknown_model_keys_fail_before_any_work(root, monkeypatch) -> None:
+    monkeypatch.setattr(video_stage, "video_split", lambda *a: pytest.fail("read data first"))
+    with pytest.raises(ValueError, match=r"model\.training: unknown key\(s\) \['lrr'\]"):
+        video_stage.run_video_stage(_cfg(root, "+model.training.lrr=1"), root / "z", False, None)
+    with pytest.raises(ValueError, match=r"model: unknown key\(s\) \['use_stee'\]"):
+        video_stage.run_video_stage(_cfg(root, "+model.use_stee=false"), root / "z", False, None)
+    with pytest.raises(TypeError, match="hidden_sise"):
+        cfg = _cfg(root, "+ablation=no_pretrained_vae", "+model.encoder.hidden_sise=3")
+        video_stage.run_video_stage(cfg, root / "z", False, None)

@@ -34,6 +34,7 @@ features of different sizes across splits, or an evaluation window the model can
 
 from __future__ import annotations
 
+import inspect
 import json
 import logging
 import time
@@ -55,8 +56,10 @@ from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
 from meva.geometry.body import BodyModel, build_body_model
 from meva.geometry.rotations import aa_to_rotmat, rot6d_to_aa, rotmat_to_rot6d
 from meva.models.meva import MEVA, build_meva
+from meva.models.regressor import IterativeRegressor
+from meva.models.temporal import TemporalEncoder
 from meva.models.vae import MotionVAE
-from meva.models.vibe import VIBE, build_vibe
+from meva.models.vibe import VIBE, MotionDiscriminator, build_vibe
 from meva.training.vae_module import check_checkpoint_architecture, checkpoint_hparams
 from meva.training.video_losses import VideoLoss
 from meva.training.video_module import (
@@ -76,7 +79,10 @@ from meva.video.dataset import (
 
 __all__ = [
     "MODEL_FILE",
+    "MODEL_KEYS",
+    "TRAINING_KEYS",
     "build_video_model",
+    "check_model_config",
     "evaluate_sequences",
     "load_pretrained_vae",
     "load_video_model",
@@ -145,11 +151,76 @@ def load_pretrained_vae(
     return vae, built
 
 
+_SHARED_MODEL_KEYS = frozenset({"name", "seqlen", "encoder", "regressor", "loss", "training"})
+MODEL_KEYS: Mapping[str, frozenset[str]] = {
+    "meva": _SHARED_MODEL_KEYS | {"use_ste", "use_mrr", "pretrained_vae", "motion_encoder",
+                                  "init_mlp_hidden"},
+    "vibe": _SHARED_MODEL_KEYS | {"discriminator"},
+}  # fmt: skip
+TRAINING_KEYS = frozenset({
+    "lr", "weight_decay", "batch_size", "iters_per_epoch", "epochs", "lr_patience", "lr_factor",
+    "grad_clip_norm", "num_workers", "eval_chunk_size", "val_every_n_epochs", "disc_lr",
+    "disc_weight_decay",
+})  # fmt: skip
+
+
+def _check_block(block: str, values: Mapping[str, Any], cls: type, filled: set[str]) -> None:
+    """A TypeError naming ``model.<block>``'s keys that ``cls`` does not take (or that the
+    builder fills in from the data and the VAE)."""
+    taken = set(inspect.signature(cls).parameters) - filled
+    wrong = sorted(set(values) - taken)
+    if wrong:
+        raise TypeError(
+            f"model.{block}: unexpected key(s) {wrong} for {cls.__name__}; it takes {sorted(taken)}"
+        )
+
+
+def check_model_config(model_cfg: Mapping[str, Any]) -> None:
+    """Reject keys of ``model`` (and ``model.training``) that no model reads, naming them; keys
+    of the other model (e.g. MEVA's ``init_mlp_hidden`` set by a preset, under VIBE) are logged
+    as unused. The nested blocks are checked by the constructors they are passed to."""
+    name = model_cfg.get("name")
+    if name not in MODEL_KEYS:
+        raise ValueError(f"model.name: expected one of {sorted(MODEL_KEYS)}, got {name!r}")
+    keys = set(model_cfg)
+    unknown = keys - set().union(*MODEL_KEYS.values())
+    if unknown:
+        raise ValueError(
+            f"model: unknown key(s) {sorted(unknown)}; expected {sorted(MODEL_KEYS[name])}"
+        )
+    missing = MODEL_KEYS[name] - keys - {"discriminator"}
+    if missing:
+        raise ValueError(f"model={name}: missing key(s) {sorted(missing)}")
+    other = keys - MODEL_KEYS[name]
+    if other:
+        log.info("model.%s: not used by model=%s", ", model.".join(sorted(other)), name)
+    blocks = [
+        ("encoder", TemporalEncoder, {"input_dim", "output_dim"}),
+        ("regressor", IterativeRegressor, {"feature_dim", "pose_dim", "refine_pose"}),
+    ]
+    if name == "meva":
+        blocks.append(("motion_encoder", TemporalEncoder, {"input_dim", "output_dim"}))
+    elif model_cfg.get("discriminator") is not None:
+        disc = {k: v for k, v in model_cfg["discriminator"].items() if k != "enabled"}
+        _check_block("discriminator", disc, MotionDiscriminator, set())
+    for block, cls, filled in blocks:
+        _check_block(block, model_cfg[block], cls, filled)
+    loss = {k: v for k, v in model_cfg["loss"].items() if k != "w_motion_disc"}
+    _check_block("loss", loss, VideoLoss, set())
+    training = set(model_cfg["training"])
+    if training - TRAINING_KEYS:
+        raise ValueError(
+            f"model.training: unknown key(s) {sorted(training - TRAINING_KEYS)}; expected "
+            f"{sorted(TRAINING_KEYS)}"
+        )
+
+
 def build_video_model(
     model_cfg: Mapping[str, Any], feature_dim: int, body: BodyModel, vae: MotionVAE | None
 ) -> MEVA | VIBE:
     """The network ``model_cfg`` (the resolved ``model`` config) describes, for ``feature_dim``
     features; ``vae`` is MEVA's (pretrained or fresh) and must be None for VIBE."""
+    check_model_config(model_cfg)
     name = model_cfg["name"]
     if name == "meva":
         if vae is None:
@@ -513,6 +584,7 @@ def run_video_stage(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     model_cfg = _plain(cfg.model)
+    check_model_config(model_cfg)
     training = model_cfg["training"]
     seqlen = int(model_cfg["seqlen"])
     _check_training(training, seqlen, cfg.video.get("seqlen"))

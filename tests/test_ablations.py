@@ -33,8 +33,8 @@ EXPECTED: dict[str, set[str]] = {
     "no_ste": {"model.use_ste"},
     "vme_only": {"model.use_mrr"},
     "no_pretrained_vae": {"model.pretrained_vae"},
-    "window_16": {"model.seqlen", "vae.model.window", "video.seqlen", "eval.window"},
-    "vibe": {"model.*", "video.seqlen", "eval.window"},
+    "window_16": {"model.seqlen", "vae.model.window", "eval.window"},
+    "vibe": {"model.*", "eval.window"},
     "vibe_90": {"model.*", "eval.window"},
     "no_aug": VAE_AUGMENT,
     "rr_only": VAE_AUGMENT,
@@ -145,6 +145,6 @@ def test_vibe_has_no_vae(ablation, seqlen, body) -> None:
     assert not model.encoder.gru.bidirectional
 
 
-def test_window_16_sets_model_vae_training_and_eval_windows_together() -> None:
+def test_window_16_sets_model_vae_and_eval_windows_together() -> None:
     cfg = _compose("+ablation=window_16")
-    assert cfg.model.seqlen == cfg.vae.model.window == cfg.video.seqlen == cfg.eval.window == 16
+    assert cfg.model.seqlen == cfg.vae.model.window == cfg.eval.window == 16

@@ -5,6 +5,4 @@ defaults:
   - override /model: vibe
 model:
   seqlen: 16
-video:
-  seqlen: 16
 tags: [ablation, vibe]

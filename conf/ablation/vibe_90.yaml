@@ -5,6 +5,4 @@ defaults:
   - override /model: vibe
 model:
   seqlen: 90
-video:
-  seqlen: 90
 tags: [ablation, vibe_90]

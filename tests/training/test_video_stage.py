@@ -144,7 +144,7 @@ def test_resume_continues_exactly(root, vae_checkpoint) -> None:
 
 
 def test_vibe_trains_without_vae_and_with_its_discriminator(root) -> None:
-    cfg = _cfg(root, "+ablation=vibe", "model.seqlen=8", "video.seqlen=8",
+    cfg = _cfg(root, "+ablation=vibe", "model.seqlen=8",
                "model.discriminator.enabled=true", "model.discriminator.hidden_size=8",
                "model.discriminator.attention_size=8", "model.training.epochs=1")  # fmt: skip
     out = root / "runs" / "vibe"

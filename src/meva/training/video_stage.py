@@ -536,9 +536,9 @@ def _check_training(training: Mapping[str, Any], seqlen: int, video_seqlen: int 
             f"val_every_n_epochs={training['val_every_n_epochs']} so the last epoch is validated"
         )
     if video_seqlen is not None and video_seqlen != seqlen:
-        log.warning(
-            "Training windows follow model.seqlen=%d; video.seqlen=%d is not used by the video "
-            "stage (set video.seqlen: ${model.seqlen})",
+        log.info(
+            "Training windows follow model.seqlen=%d <model.seqlen> (video.seqlen=%d is the "
+            "data config's standalone default; the video stage does not read it)",
             seqlen,
             video_seqlen,
         )

@@ -197,3 +197,15 @@ def test_unknown_model_keys_fail_before_any_work(root, monkeypatch) -> None:
     with pytest.raises(TypeError, match="hidden_sise"):
         cfg = _cfg(root, "+ablation=no_pretrained_vae", "+model.encoder.hidden_sise=3")
         video_stage.run_video_stage(cfg, root / "z", False, None)
+
+
+def test_no_pretrained_vae_needs_no_artifact_and_normalises_from_the_data(root) -> None:
+    cfg = _cfg(root, "+ablation=no_pretrained_vae", "model.training.epochs=1")
+    assert cfg.vae.model.normalize  # the quickstart VAE works on standardised poses
+    out = root / "runs" / "scratch"
+    metrics = video_stage.run_video_stage(cfg, out, resume=False, vae_checkpoint=None)
+    assert metrics["global_step"] == 3
+    state = torch.load(out / "model.pt", map_location="cpu", weights_only=True)["state_dict"]
+    std = state["vae.pose_std"]
+    # Statistics of the training split's SMPL labels, not the identity defaults.
+    assert not torch.allclose(std, torch.ones_like(std)) and bool((std > 0).all())

@@ -40,9 +40,11 @@ import scipy.sparse
 __all__ = [
     "CHUMPY_STAND_INS",
     "ChumpyArray",
+    "RestrictedUnpickler",
     "StandIn",
     "UnsafePickleError",
     "load_pickle",
+    "resolve_stand_ins",
 ]
 
 
@@ -83,7 +85,7 @@ class ChumpyArray(StandIn):
         if not isinstance(state, dict) or "x" not in state:
             keys = sorted(state) if isinstance(state, dict) else type(state).__name__
             raise ValueError(f"chumpy object without an 'x' array in its state (state: {keys})")
-        return np.asarray(_resolve(state["x"]))
+        return np.asarray(resolve_stand_ins(state["x"]))
 
 
 CHUMPY_STAND_INS: Mapping[str, type[StandIn]] = MappingProxyType({"chumpy.ch.Ch": ChumpyArray})
@@ -98,7 +100,7 @@ class _SparseMatrix(StandIn):
         state = self._state if isinstance(self._state, dict) else {}
         for name in names:
             if name in state:
-                return _resolve(state[name])
+                return resolve_stand_ins(state[name])
         raise ValueError(
             f"pickled scipy.sparse {self.format} matrix lacks {' / '.join(names)} "
             f"(has {sorted(state)})"
@@ -113,7 +115,7 @@ class _SparseMatrix(StandIn):
         data = np.asarray(self._field("data"))
         state = self._state if isinstance(self._state, dict) else {}
         if "coords" in state:
-            row, col = (np.asarray(c) for c in _resolve(state["coords"]))
+            row, col = (np.asarray(c) for c in resolve_stand_ins(state["coords"]))
         else:
             row, col = np.asarray(self._field("row")), np.asarray(self._field("col"))
         return scipy.sparse.coo_matrix((data, (row, col)), shape=shape)
@@ -164,8 +166,12 @@ def _frombuffer(buf: Any, dtype: np.dtype, shape: tuple, order: str) -> np.ndarr
     return np.frombuffer(buf, dtype=dtype).reshape(shape, order=order).copy()
 
 
-class _RestrictedUnpickler(pickle.Unpickler):
-    """Resolves only allow-listed globals (see the module docstring)."""
+class RestrictedUnpickler(pickle.Unpickler):
+    """Resolves only allow-listed globals (see the module docstring).
+
+    Public so that other readers of pickled formats (``meva.video.vibe_db``) share this one
+    allow-list: call :meth:`find_class` from their own unpickler, then
+    :func:`resolve_stand_ins` on the result."""
 
     def __init__(self, file: io.BufferedIOBase, source: str, stand_ins: Mapping[str, type]):
         super().__init__(file, encoding="latin1", fix_imports=True)
@@ -229,23 +235,24 @@ def _codecs_encode(obj: str, encoding: str = "utf-8") -> bytes:
     return obj.encode(encoding)
 
 
-def _resolve(obj: Any) -> Any:
-    """Replace every :class:`StandIn` inside containers (and object arrays) by its value."""
+def resolve_stand_ins(obj: Any) -> Any:
+    """Replace every :class:`StandIn` inside containers (and object arrays) by its value, in
+    place where the container is mutable; returns the result."""
     if isinstance(obj, StandIn):
         return obj.resolve()
     if isinstance(obj, dict):
         for key, value in obj.items():
-            obj[key] = _resolve(value)
+            obj[key] = resolve_stand_ins(value)
         return obj
     if isinstance(obj, list):
-        obj[:] = [_resolve(v) for v in obj]
+        obj[:] = [resolve_stand_ins(v) for v in obj]
         return obj
     if type(obj) is tuple:
-        return tuple(_resolve(v) for v in obj)
+        return tuple(resolve_stand_ins(v) for v in obj)
     if isinstance(obj, np.ndarray) and obj.dtype == object:
         flat = obj.reshape(-1)
         for i in range(flat.size):
-            flat[i] = _resolve(flat[i])
+            flat[i] = resolve_stand_ins(flat[i])
         return obj
     return obj
 
@@ -276,8 +283,8 @@ def load_pickle(
             raise TypeError(f"stand_ins[{dotted!r}]: expected a StandIn subclass, got {cls!r}")
     with path.open("rb") as f:
         try:
-            result = _RestrictedUnpickler(f, str(path), mapping).load()
-            return _resolve(result)
+            result = RestrictedUnpickler(f, str(path), mapping).load()
+            return resolve_stand_ins(result)
         except UnsafePickleError:
             raise
         except Exception as err:  # any failure inside pickle: say which file and why

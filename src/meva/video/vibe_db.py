@@ -42,7 +42,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from meva.geometry.joints import COMMON14_NAMES
-from meva.safe_pickle import StandIn, UnsafePickleError, _RestrictedUnpickler
+from meva.safe_pickle import RestrictedUnpickler, StandIn, UnsafePickleError, resolve_stand_ins
 from meva.video.camera import CROP_SIZE, normalize_to_crop
 from meva.video.dataset import NUM_KEYPOINTS, VideoDatasetPart, VideoSequence
 
@@ -285,7 +285,7 @@ class _KeyAwareUnpickler(pickle._Unpickler):
     def __init__(self, stream: _Stream, path: Path, stand_ins: Mapping[str, type]) -> None:
         super().__init__(stream, encoding="latin1", fix_imports=True)
         self._path = path
-        self._policy = _RestrictedUnpickler(io.BytesIO(), str(path), stand_ins)
+        self._policy = RestrictedUnpickler(io.BytesIO(), str(path), stand_ins)
 
     def find_class(self, module: str, name: str) -> Any:
         if f"{module}.{name}" in _JOBLIB_OLD_WRAPPERS:
@@ -317,20 +317,8 @@ class _KeyAwareUnpickler(pickle._Unpickler):
         return key if isinstance(key, str) else None
 
 
-def _resolve_stand_ins(obj: Any) -> Any:
-    if isinstance(obj, StandIn):
-        return obj.resolve()
-    if isinstance(obj, dict):
-        return {k: _resolve_stand_ins(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_resolve_stand_ins(v) for v in obj]
-    if type(obj) is tuple:
-        return tuple(_resolve_stand_ins(v) for v in obj)
-    return obj
-
-
 def _unpickle(stream: _Stream, path: Path, stand_ins: Mapping[str, type]) -> Any:
-    return _resolve_stand_ins(_KeyAwareUnpickler(stream, path, stand_ins).load())
+    return resolve_stand_ins(_KeyAwareUnpickler(stream, path, stand_ins).load())
 
 
 def load_pickled(path: str | Path, mmap: bool = True) -> Any:

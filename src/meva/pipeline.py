@@ -12,12 +12,18 @@ the chain stops:
 - ``all``: the same as ``eval`` (the default experiment);
 - ``plan``: print every stage's key and status, run nothing.
 
+With Lightning's plain ``ddp`` strategy (``trainer=ddp``), every extra process re-runs this
+pipeline; such a follower (:mod:`meva.training.distributed`) takes no lock and writes nothing in
+the store: it trains the stages rank 0 trains, in rank 0's artifact folders, so the DDP
+collectives line up (:func:`follow_rank0`).
+
 Heavy imports happen inside the stage functions so ``--help`` and ``stage=plan`` stay fast.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,12 +32,15 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from meva.store import RunStore, run_stage, select, stage_key
-from meva.store.artifact import Status
+from meva.store.artifact import CONFIG_NAME, MANIFEST_NAME, METRICS_NAME, Status
 from meva.store.provenance import fingerprint_files
+from meva.store.store import Outcome, StageResult
+from meva.training.distributed import RANK0_WAIT_S, follower_reason, wait_for_rank0
 
 log = logging.getLogger(__name__)
 
 STAGE_CHAIN = ("vae", "video", "eval")
+TRAINED_STAGES = ("vae", "video")  # the stages that call Lightning's fit (DDP collectives)
 TARGETS = ("body", "plan", "all", *STAGE_CHAIN)
 
 # Config keys that hold machine paths or only change logging: never part of a stage key (the
@@ -163,12 +172,23 @@ def _log_plan(store: RunStore, plans: list[StagePlan]) -> None:
         log.info("%-5s %s  %-8s %s", p.stage, p.key, artifact.status.value, artifact.path)
 
 
+def _needed(plans: list[StagePlan], statuses: Mapping[str, Status], force: bool) -> int:
+    """Index of the first stage this run needs: upstream stages are only inputs, so when a later
+    stage is done they are not needed (a deleted VAE artifact is not retrained to re-serve a
+    finished evaluation). ``force`` needs every stage."""
+    finished = [i for i, p in enumerate(plans) if statuses[p.stage] == Status.DONE]
+    return finished[-1] if finished and not force else 0
+
+
 def run(cfg: DictConfig) -> float | None:
     """Run ``cfg.stage`` and return its optimised metric (``None`` when there is none)."""
     if cfg.stage == "body":
         from meva.geometry.demo import body_demo
 
         return body_demo(cfg).get("optimized_metric")
+    follower = follower_reason()
+    if follower is not None:
+        return follow_rank0(cfg, follower)
     plans = plan_stages(cfg)
     store = RunStore(Path(cfg.paths.runs_dir))
     log.info("Stages of this run (stage, key, status, folder):")
@@ -176,15 +196,11 @@ def run(cfg: DictConfig) -> float | None:
     if cfg.stage == "plan":
         return None
     done: dict[str, Any] = {}
-    # Upstream stages are only inputs: when a later stage is already done they are not needed
-    # (a deleted VAE artifact is not retrained to re-serve a finished evaluation).
-    finished = [
-        i for i, p in enumerate(plans) if store.artifact(p.stage, p.key).status == Status.DONE
-    ]
-    if finished and not cfg.force:
-        for p in plans[: finished[-1]]:
-            log.info("%s %s: not needed (a later stage is done)", p.stage, p.key)
-        plans = plans[finished[-1] :]
+    statuses = {p.stage: store.artifact(p.stage, p.key).status for p in plans}
+    first = _needed(plans, statuses, bool(cfg.force))
+    for p in plans[:first]:
+        log.info("%s %s: not needed (a later stage is done)", p.stage, p.key)
+    plans = plans[first:]
     for p in plans:
         # Built only when the stage computes: a reused stage needs no upstream artifacts.
         def compute(artifact: Any, resume: bool, p: StagePlan = p) -> dict:
@@ -201,3 +217,59 @@ def run(cfg: DictConfig) -> float | None:
     log.info("Artifacts: %s", ", ".join(str(d.artifact.path) for d in done.values()))
     value = last.metrics.get("optimized_metric")
     return None if value is None else float(value)
+
+
+def follow_rank0(cfg: DictConfig, reason: str, wait_s: float = RANK0_WAIT_S) -> None:
+    """The pipeline of a non-zero DDP rank (``reason``: the rank variable that says so).
+
+    It plans the same stages and reads their status once (it starts during rank 0's first
+    ``fit``, so the stages before it are done and the rest untouched), then, without a lock and
+    without writing to the store, calls the same stage functions in rank 0's artifact folders
+    for the stages rank 0 trains, in order, with rank 0's ``resume`` decision. Before a later
+    stage it waits (at most ``wait_s`` seconds) until
+    rank 0 has finished the stages it reads (their ``DONE`` manifest: the VAE checkpoint the video
+    stage loads is then in place). It returns at the first stage without training (``eval``:
+    rank 0 runs it alone) or one rank 0 will refuse (a broken artifact without ``force``).
+    """
+    leader = os.getppid()  # rank 0 under Lightning's launcher; watched while waiting
+    force = bool(cfg.force)
+    plans = plan_stages(cfg)
+    store = RunStore(Path(cfg.paths.runs_dir))
+    artifacts = {p.stage: store.artifact(p.stage, p.key) for p in plans}
+    statuses = {p.stage: a.status for p, a in zip(plans, artifacts.values(), strict=True)}
+    log.info("DDP follower (%s): training the stages rank 0 trains, in its artifact folders; "
+             "rank 0 alone locks and writes the run store", reason)  # fmt: skip
+    if cfg.stage == "plan":
+        return None
+    done: dict[str, Any] = {}
+    trained: list[str] = []
+    for p in plans[_needed(plans, statuses, force) :]:
+        artifact, status = artifacts[p.stage], statuses[p.stage]
+        if status is Status.DONE and not force:
+            log.info("%s %s: done, rank 0 reuses it", p.stage, p.key)
+            done[p.stage] = StageResult(artifact, artifact.read_json(METRICS_NAME), Outcome.REUSED)
+            continue
+        if status is Status.BROKEN and not force:
+            log.info("%s %s: broken, rank 0 refuses it; this rank stops", p.stage, p.key)
+            return None
+        if p.stage not in TRAINED_STAGES:
+            log.info("%s %s: rank 0 runs it alone (no training); this rank is done", p.stage,
+                     p.key)  # fmt: skip
+            return None
+        for stage in p.upstream:
+            if stage in trained:  # rank 0 finishes it after fit: wait for its manifest
+                upstream = artifacts[stage]
+                wait_for_rank0(upstream.file(MANIFEST_NAME), f"the {stage} artifact",
+                               leader_pid=leader, timeout_s=wait_s)  # fmt: skip
+                done[stage] = StageResult(upstream, upstream.read_json(METRICS_NAME),
+                                          Outcome.COMPUTED)  # fmt: skip
+        # Rank 0 resumes a partial artifact that has its config (else it starts afresh); for the
+        # stage rank 0 is training now, a fresh folder has no checkpoint, so this is the same.
+        resume = not force and status is Status.PARTIAL and artifact.file(CONFIG_NAME).is_file()
+        log.info("%s %s: training with rank 0 in %s; rank 0 writes the artifact", p.stage, p.key,
+                 artifact.path)  # fmt: skip
+        _stage_fn(cfg, p, done)(artifact, resume)
+        trained.append(p.stage)
+    log.info("DDP follower (%s): trained %s; rank 0 finishes the run", reason,
+             ", ".join(trained) or "nothing")  # fmt: skip
+    return None

@@ -10,6 +10,11 @@
   (:mod:`meva.training.vae_eval`), with the protocol;
 - ``metrics.md``: the same as a table, also logged.
 
+Under DDP (``trainer=ddp``/``ddp_spawn``) every rank trains on its share of each epoch's
+windows and validates on all of them (the same ``val/*`` values on every rank, so all ranks agree
+on ``best.ckpt``); only rank 0 evaluates and writes ``metrics.json``/``metrics.md``: a follower
+(:mod:`meva.training.distributed`) returns right after ``fit``.
+
 Bad input fails before training starts: a split with no clip as long as the window, NaN
 poses (refused by :class:`~meva.motion.clip.MotionClip` and again per batch), or a ``last.ckpt``
 from another architecture when resuming.
@@ -19,6 +24,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import time
 import warnings
 from collections.abc import Sequence
@@ -31,13 +37,14 @@ import torch
 from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
-from torch.utils.data import DataLoader
+from torch.utils.data import DataLoader, DistributedSampler
 
 from meva.geometry.body import build_body_model
 from meva.motion.augment import AugmentConfig, augment_corpus
 from meva.motion.clip import MotionClip
 from meva.motion.corpus import load_corpus
 from meva.motion.windows import MotionWindows
+from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.vae_eval import (
     PCAReference,
     evaluate_reconstruction,
@@ -85,18 +92,25 @@ def _sample_windows(dataset: MotionWindows, count: int) -> torch.Tensor:
     return torch.stack([dataset[i]["rot6d"] for i in range(count)])
 
 
+_SYNC_DIST_WARNING = r"It is recommended to use `self.log\(.*sync_dist=True"
+_TRAINER_KEYS_OWNED = ("max_epochs", "max_steps", "check_val_every_n_epoch",
+                       "reload_dataloaders_every_n_epochs", "use_distributed_sampler",
+                       "callbacks", "logger", "default_root_dir")  # fmt: skip
+
+
 def _trainer(cfg: DictConfig, out_dir: Path, train_cfg: dict) -> lightning.Trainer:
     trainer_cfg = _plain(cfg.trainer)
-    steps = steps_per_epoch(int(train_cfg["epoch_size"]), int(train_cfg["batch_size"]))
+    clash = sorted(set(trainer_cfg) & set(_TRAINER_KEYS_OWNED))
+    if clash:
+        raise ValueError(
+            f"trainer: {clash} are set by the vae stage (from vae.train); remove them from the "
+            "trainer config"
+        )
     callbacks: list[lightning.Callback] = [
-        # best.ckpt: lowest validation metric. last.ckpt: written at the end of every epoch's
-        # last batch (Lightning resumes cleanly from a batch-end checkpoint, not from one taken
-        # inside validation).
+        # best.ckpt: lowest validation metric.
         ModelCheckpoint(dirpath=out_dir, filename="best", monitor=train_cfg["monitor"],
                         mode="min", save_top_k=1, auto_insert_metric_name=False,
                         enable_version_counter=False),
-        ModelCheckpoint(dirpath=out_dir, filename="last", every_n_train_steps=steps,
-                        save_top_k=1, monitor=None, enable_version_counter=False),
     ]  # fmt: skip
     if trainer_cfg.get("enable_progress_bar", True):
         refresh = max(1, int(train_cfg.get("progress_refresh", 10)))
@@ -105,20 +119,33 @@ def _trainer(cfg: DictConfig, out_dir: Path, train_cfg: dict) -> lightning.Train
         CSVLogger(out_dir, name="logs", version=""),
         TensorBoardLogger(out_dir, name="tb", version="", default_hp_metric=False),
     ]
-    return lightning.Trainer(
+    trainer = lightning.Trainer(
         **trainer_cfg,
         max_epochs=train_cfg["max_epochs"],
         max_steps=train_cfg["max_steps"],
         check_val_every_n_epoch=train_cfg["check_val_every_n_epoch"],
         reload_dataloaders_every_n_epochs=1,
+        use_distributed_sampler=False,  # _WindowData shards the training windows itself
         callbacks=callbacks,
         logger=loggers,
         default_root_dir=out_dir,
     )
+    # last.ckpt: written at the end of every epoch's last batch (Lightning resumes cleanly from
+    # a batch-end checkpoint, not from one taken inside validation). Added once the Trainer
+    # knows its world size: under DDP a rank's epoch is its share of the windows.
+    per_rank = math.ceil(int(train_cfg["epoch_size"]) / trainer.world_size)
+    steps = steps_per_epoch(per_rank, int(train_cfg["batch_size"]))
+    trainer.callbacks.append(
+        ModelCheckpoint(dirpath=out_dir, filename="last", every_n_train_steps=steps,
+                        save_top_k=1, monitor=None, enable_version_counter=False)
+    )  # fmt: skip
+    return trainer
 
 
 class _WindowData(lightning.LightningDataModule):
-    """Training windows (re-seeded every epoch) and fixed validation windows."""
+    """Training windows (re-seeded every epoch; under DDP each rank takes every world-size-th
+    window, as Lightning's DistributedSampler would) and fixed validation windows (all of them on
+    every rank)."""
 
     def __init__(self, train: MotionWindows, val: torch.Tensor, batch_size: int, workers: int):
         super().__init__()
@@ -129,7 +156,11 @@ class _WindowData(lightning.LightningDataModule):
         # Called every epoch (reload_dataloaders_every_n_epochs=1), also after a resume, so
         # the epoch's windows depend only on (seed, epoch, index).
         self.train.set_epoch(self.trainer.current_epoch if self.trainer else 0)
-        return DataLoader(self.train, batch_size=self.batch_size, shuffle=False,
+        sampler = None
+        if self.trainer is not None and self.trainer.world_size > 1:
+            sampler = DistributedSampler(self.train, num_replicas=self.trainer.world_size,
+                                         rank=self.trainer.global_rank, shuffle=False)  # fmt: skip
+        return DataLoader(self.train, batch_size=self.batch_size, shuffle=False, sampler=sampler,
                           num_workers=self.workers, drop_last=False)  # fmt: skip
 
     def val_dataloader(self) -> DataLoader:
@@ -236,7 +267,8 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
     """
     warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if not is_follower():  # a DDP follower trains in rank 0's folder and creates nothing
+        out_dir.mkdir(parents=True, exist_ok=True)
     vae = _plain(cfg.vae)
     model_cfg, train_cfg, eval_cfg = vae["model"], vae["train"], vae["eval"]
     window = int(model_cfg["window"])
@@ -260,8 +292,15 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
              "resuming from last.ckpt" if ckpt_path else
              f"starting from {init_from}" if init_from else "from scratch")  # fmt: skip
     data_seconds = time.perf_counter() - started
-    trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
+    with warnings.catch_warnings():
+        # Every DDP rank validates on all windows, so the epoch values need no sync_dist.
+        warnings.filterwarnings("ignore", message=_SYNC_DIST_WARNING)
+        trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
     train_seconds = time.perf_counter() - started - data_seconds
+    if not writes_stage_files(trainer):
+        log.info("VAE training done on rank %d after %d steps; rank 0 evaluates the model and "
+                 "writes the results", trainer.global_rank, trainer.global_step)  # fmt: skip
+        return {"global_step": int(trainer.global_step), "train_seconds": train_seconds}
 
     chosen = _load_weights(module, out_dir)
     metrics = _evaluate(module, cfg, clips, train_windows, eval_cfg)

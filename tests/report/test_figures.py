@@ -1,5 +1,7 @@
 """Figures from eval artifacts: drawn when the artifact holds the curves, otherwise reported as not
-available with the reason (never drawn from anything else)."""
+available with the reason (never drawn from anything else). The arrays here are made by hand in
+the eval stage's layout; tests/training/test_video_stage.py draws both figures from real eval
+artifacts."""
 
 from __future__ import annotations
 
@@ -60,9 +62,12 @@ def test_a_figure_is_not_available_until_its_file_and_runs_exist(composer, tmp_p
     make_done(plan, eval_metrics(1.0, 2.0, 3.0))
     no_file = build_figure(spec, [lookup(plan)], tmp_path)
     assert not no_file.available
-    assert no_file.reason == (f"the eval artifact {plan.key} has no coarse_fine.npz: the eval "
-                              "stage does not write it yet (see docs/report.md, 'Figures', for "
-                              "the arrays it must hold)")  # fmt: skip
+    assert no_file.reason == (
+        f"the eval artifact {plan.key} has no coarse_fine.npz: it was evaluated before the eval "
+        "stage wrote coarse_fine.npz (or its model is not MEVA: only MEVA has a coarse VME "
+        f"motion); delete eval/{plan.key} from the run store and rerun the row to re-evaluate it "
+        "(the trained model is reused)"
+    )
 
 
 def test_coarse_vs_fine_is_drawn_and_a_stale_png_removed(composer, tmp_path) -> None:

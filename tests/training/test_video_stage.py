@@ -1,19 +1,32 @@
 """The video and eval stages end to end on a tiny simulated benchmark: checkpoints, model
-selection on the validation split only, exact resume, evaluation with post-filters, VIBE with its
-discriminator, and the clear errors (no VAE artifact, windows, feature sizes)."""
+selection on the validation split only, exact resume, evaluation with post-filters, the eval
+artifact's arrays (per-frame curves, coarse vs fine joints) and the report's figures drawn from
+them, VIBE with its discriminator, and the clear errors (no VAE artifact, windows, feature
+sizes)."""
 
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from meva.evaluation.metrics import accel_error_per_frame
+from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
+from meva.geometry.rotations import rot6d_to_rotmat
+from meva.report import figures
+from meva.report.compose import RowComposer, RunPlan
+from meva.report.results import lookup
+from meva.report.specs import load_figure_specs
+from meva.store import RunStore, run_stage
 from meva.training import video_stage
 from meva.training.vae_module import VAELitModule
+from meva.training.video_module import predict_sequence
 
 pytestmark = [
     pytest.mark.filterwarnings("ignore:Checkpoint directory .* exists and is not empty"),
@@ -21,7 +34,8 @@ pytestmark = [
     pytest.mark.filterwarnings("ignore:The given NumPy array is not writable"),
     pytest.mark.filterwarnings("ignore:.*does not have many workers"),
 ]
-CONF = Path(__file__).resolve().parents[2] / "conf"
+ROOT = Path(__file__).resolve().parents[2]
+CONF = ROOT / "conf"
 SPLITS = {"train": ("wild3d", "studio3d", "wild2d"), "val": ("wild", "studio"),
           "test": ("wild", "studio")}  # fmt: skip
 TINY = [
@@ -104,9 +118,21 @@ def test_video_stage_trains_selects_on_validation_and_exports(vae_checkpoint, tr
         assert torch.equal(model_state[key], value), key
 
 
-def test_eval_stage_scores_every_test_set_with_the_protocol(root, trained) -> None:
+@pytest.fixture(scope="module")
+def plain_eval(root: Path, trained) -> tuple[Path, dict]:
+    """The tiny MEVA evaluated under the default protocol (overlap-10 cut windows)."""
+    out = root / "eval" / "plain"
+    return out, video_stage.run_eval_stage(_cfg(root), out, trained[0] / "model.pt")
+
+
+def _npz(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def test_eval_stage_scores_every_test_set_with_the_protocol(root, trained, plain_eval) -> None:
     out, _, _ = trained
-    plain = video_stage.run_eval_stage(_cfg(root), root / "eval" / "plain", out / "model.pt")
+    plain = plain_eval[1]
     assert set(plain["test"]) == {"wild", "studio"}
     # Sweeps optimise the validation number of the evaluated model, never a test number.
     assert plain["optimized_metric"] == trained[1]["val"]["pa_mpjpe"]
@@ -120,8 +146,125 @@ def test_eval_stage_scores_every_test_set_with_the_protocol(root, trained) -> No
     # The average filter smooths the rotations, so the predicted joints accelerate less.
     for name in ("wild", "studio"):
         assert filtered["test"][name]["accel"] < plain["test"][name]["accel"]
+    # The coarse VME motion is post-filtered like the output: it accelerates less too.
+    coarse = {k: _npz(root / "eval" / k / "coarse_fine.npz") for k in ("plain", "slerp")}
+    vme = [k for k in coarse["plain"] if k.endswith("/vme_joints")]
+    assert vme and sorted(vme) == sorted(k for k in coarse["slerp"] if k.endswith("/vme_joints"))
+
+    def accel(joints: np.ndarray) -> float:
+        return float(np.linalg.norm(np.diff(joints, 2, axis=0), axis=-1).mean())
+
+    for key in vme:
+        assert accel(coarse["slerp"][key]) < accel(coarse["plain"][key]), key
     table = (root / "eval" / "plain" / "metrics.md").read_text()
     assert "| wild |" in table and "PA-MPJPE" in table
+
+
+def test_eval_stage_writes_the_arrays_the_figures_read(root, trained, plain_eval) -> None:
+    out, summary = plain_eval
+    cfg = _cfg(root)
+    assert video_stage.PER_FRAME_FILE == figures.PER_FRAME_FILE == "per_frame.npz"
+    assert video_stage.COARSE_FINE_FILE == figures.COARSE_FINE_FILE == "coarse_fine.npz"
+    per_sequence = json.loads((out / "per_sequence.json").read_text())
+    written = json.loads((out / "metrics.json").read_text())
+    curves, joints = _npz(out / "per_frame.npz"), _npz(out / "coarse_fine.npz")
+    # Every sequence's curves, under the names of per_sequence.json (<dataset>/<sequence>).
+    names = {t: sorted(v["per_sequence"]) for t, v in per_sequence.items()}
+    assert sorted(curves) == sorted(f"{t}/{n}/{c}" for t, ns in names.items() for n in ns
+                                    for c in ("accel_error", "mpjpe"))  # fmt: skip
+    assert sorted(joints) == sorted(f"{t}/{n}/{p}" for t, ns in names.items() for n in ns
+                                    for p in ("gt_joints", "vme_joints", "mrr_joints"))  # fmt: skip
+    protocol = Protocol.from_mapping(OmegaConf.to_container(cfg.eval, resolve=True))
+    for test, sequences in names.items():
+        assert [n.split("/")[0] for n in sequences] == [test] * 2  # the dataset is the test set
+        frames = 0
+        for name in sequences:
+            gt, vme, mrr = (joints[f"{test}/{name}/{p}"] for p in ("gt_joints", "vme_joints",
+                                                                   "mrr_joints"))  # fmt: skip
+            T = gt.shape[0]
+            frames += T
+            assert gt.shape == vme.shape == mrr.shape == (T, 14, 3) and mrr.dtype == np.float32
+            assert all(np.isfinite(a).all() for a in (gt, vme, mrr))
+            extent = np.abs(gt - gt[:, 2:4].mean(axis=1, keepdims=True)).max()
+            assert 0.3 < extent < 1.5  # pelvis-relative, in metres (not millimetres)
+            assert np.abs(vme - mrr).max() > 1e-5  # MRR refines the coarse motion
+            accel, mpjpe = curves[f"{test}/{name}/accel_error"], curves[f"{test}/{name}/mpjpe"]
+            assert accel.shape == (T - 2,) and mpjpe.shape == (T,)
+            assert np.isfinite(accel).all() and np.isfinite(mpjpe).all()  # every frame valid
+            entry = per_sequence[test]["per_sequence"][name]
+            assert accel.mean() == pytest.approx(entry["accel_error"], rel=1e-9)
+            assert mpjpe.mean() == pytest.approx(entry["mpjpe"], rel=1e-9)
+            # The figure's error from the joints is the scored curve (mm/frame²).
+            assert accel_error_per_frame(mrr, gt) == pytest.approx(accel, rel=1e-9)
+        assert written["counts"][test] == {"n_frames": frames, "n_sequences": 2}
+        assert f"{frames} frames, 2 sequences" in per_sequence[test]["card"]
+        # mrr_joints are the joints the metrics were computed from.
+        again = evaluate([EvalSequence(n, joints[f"{test}/{n}/mrr_joints"],
+                                       joints[f"{test}/{n}/gt_joints"]) for n in sequences],
+                         protocol)  # fmt: skip
+        for metric in ("mpjpe", "pa_mpjpe", "accel_error"):
+            assert again.metrics[metric] == pytest.approx(written["test"][test][metric],
+                                                          rel=1e-9), metric  # fmt: skip
+    assert written["test"] == summary["test"] and "per_frame" not in written
+
+
+def test_vme_joints_are_the_decoded_coarse_motion_stitched_like_the_output(
+    root, trained, plain_eval
+) -> None:
+    """The first window's kept frames (cut seams: local [0, W − O/2)) of vme_joints are the VME
+    pose of that window, posed with the output's shape."""
+    cfg = _cfg(root)
+    body = video_stage.build_body_model(**OmegaConf.to_container(cfg.body))
+    model, _ = video_stage.load_video_model(trained[0] / "model.pt", body)
+    seq = video_stage.video_split(cfg, "test")["wild"].sequences[0]
+    features = torch.from_numpy(np.asarray(seq.features, dtype=np.float32))
+    with torch.no_grad():
+        direct = model(features[None, :12], with_smpl24=False)
+        vme = body.common14(rot6d_to_rotmat(direct["vme_pose_6d"][0].reshape(-1, 24, 6)),
+                            direct["shape"][0])  # fmt: skip
+    saved = _npz(plain_eval[0] / "coarse_fine.npz")[f"wild/wild/{seq.name}/vme_joints"]
+    np.testing.assert_allclose(saved[:7], vme[:7].numpy(), atol=1e-5)
+    assert np.abs(vme[:7].numpy() - direct["joints3d"][0, :7].numpy()).max() > 1e-5
+
+
+def test_vme_only_writes_coarse_joints_equal_to_its_output(root, vae_checkpoint, caplog) -> None:
+    cfg = _cfg(root, "+ablation=vme_only", "model.training.epochs=1")
+    out = root / "runs" / "vme_only"
+    video_stage.run_video_stage(cfg, out, resume=False, vae_checkpoint=vae_checkpoint)
+    with caplog.at_level(logging.INFO, logger=video_stage.__name__):
+        video_stage.run_eval_stage(cfg, root / "eval" / "vme_only", out / "model.pt")
+    assert "vme_joints equal to mrr_joints" in caplog.text
+    joints = _npz(root / "eval" / "vme_only" / "coarse_fine.npz")
+    vme = sorted(k for k in joints if k.endswith("/vme_joints"))
+    assert len(vme) == 4
+    for key in vme:  # without MRR the output pose is the VME pose
+        np.testing.assert_array_equal(joints[key], joints[key.replace("/vme_", "/mrr_")])
+
+
+def test_report_draws_both_figures_from_real_eval_artifacts(root, trained, tmp_path) -> None:
+    """Each figure row's eval artifact is made by the eval stage under the key the report looks
+    up (the row composed over the tiny config), then the report draws from it."""
+    composer = RowComposer(ROOT, "quickstart", [*TINY, f"paths.root_dir={root}"])
+    for spec in load_figure_specs(ROOT / "ablations" / "figures.yaml"):
+        runs = []
+        for row in spec.rows:
+            plan = composer.plan("eval", row.id, list(row.overrides), spec.seed, "test")
+            assert isinstance(plan, RunPlan), plan
+            stage = plan.stage_plan
+
+            def evaluate_row(artifact, resume, cfg=plan.cfg):
+                return video_stage.run_eval_stage(cfg, artifact.path, trained[0] / "model.pt")
+
+            run_stage(RunStore(plan.runs_dir), stage.stage, stage.key, stage.config,
+                      evaluate_row, upstream=stage.upstream)  # fmt: skip
+            runs.append(lookup(plan))
+        assert all(r.done for r in runs)
+        outcome = figures.build_figure(spec, runs, tmp_path)
+        assert outcome.available, outcome.reason
+        assert outcome.path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert outcome.keys == tuple(r.plan.key for r in runs)
+    # The table's protocol card counts the frames from metrics.json.
+    assert runs[0].test_cards["wild"].endswith("frames, 2 sequences")
 
 
 @pytest.mark.slow
@@ -143,10 +286,11 @@ def test_resume_continues_exactly(root, vae_checkpoint) -> None:
         torch.testing.assert_close(a[key], b[key], rtol=0, atol=0, msg=key)
 
 
-def test_vibe_trains_without_vae_and_with_its_discriminator(root) -> None:
-    cfg = _cfg(root, "+ablation=vibe", "model.seqlen=8",
-               "model.discriminator.enabled=true", "model.discriminator.hidden_size=8",
-               "model.discriminator.attention_size=8", "model.training.epochs=1")  # fmt: skip
+def test_vibe_trains_without_vae_and_with_its_discriminator(root, caplog) -> None:
+    overrides = ("+ablation=vibe", "model.seqlen=8", "model.discriminator.enabled=true",
+                 "model.discriminator.hidden_size=8", "model.discriminator.attention_size=8",
+                 "model.training.epochs=1")  # fmt: skip
+    cfg = _cfg(root, *overrides)
     out = root / "runs" / "vibe"
     metrics = video_stage.run_video_stage(cfg, out, resume=False, vae_checkpoint=None)
     # Manual optimisation: Lightning counts both optimisers' steps.
@@ -156,6 +300,21 @@ def test_vibe_trains_without_vae_and_with_its_discriminator(root) -> None:
     body = video_stage.build_body_model(**OmegaConf.to_container(cfg.body))
     model, meta = video_stage.load_video_model(out / "model.pt", body)
     assert model.discriminator is not None and meta["vae"] is None
+    # VIBE has no coarse motion: its evaluation writes per-frame curves, no coarse_fine.npz.
+    evaluated = root / "eval" / "vibe"
+    evaluated.mkdir(parents=True)
+    (evaluated / "coarse_fine.npz").write_bytes(b"stale")
+    with caplog.at_level(logging.INFO, logger=video_stage.__name__):
+        video_stage.run_eval_stage(_cfg(root, *overrides, "eval.overlap=4"), evaluated,
+                                   out / "model.pt")  # fmt: skip
+    assert "VIBE has no coarse VME motion: no coarse_fine.npz" in caplog.text
+    assert not (evaluated / "coarse_fine.npz").exists()
+    curves = _npz(evaluated / "per_frame.npz")
+    assert len(curves) == 2 * 2 * 2 and all(k.endswith(("/accel_error", "/mpjpe")) for k in curves)
+    with pytest.raises(ValueError, match=r"VIBE outputs no \['vme_pose_6d'\]"):
+        predict_sequence(model, torch.zeros(10, 16), 8, 0, "none", 4, extra=("vme_pose_6d",))
+    with pytest.raises(ValueError, match="only MEVA has a coarse VME motion, not VIBE"):
+        video_stage.evaluate_sequences(model, [], video_stage.validation_protocol(8), coarse=True)
 
 
 def test_missing_vae_artifact_says_what_to_run(root, monkeypatch) -> None:

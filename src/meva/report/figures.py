@@ -1,17 +1,22 @@
 """The paper's figures, drawn from files the eval stage leaves in its artifacts.
 
 Each figure of ``ablations/figures.yaml`` has a ``kind`` whose builder knows which artifact file
-it reads. Until a run is done, or while the eval stage does not write that file, the figure is
-reported as not available with the reason (never drawn from anything else):
+it reads (the eval stage writes both: :func:`meva.training.video_stage.run_eval_stage`). Until a
+run is done, or when its artifact lacks that file (evaluated by an older version, or a model
+without the output), the figure is reported as not available with the reason (never drawn from
+anything else). Keys are ``"<test set>/<sequence>/<array>"``, where ``<sequence>`` is the name
+``per_sequence.json`` uses, ``<dataset>/<sequence name>`` (e.g. ``wild/wild/seq003/...``); the
+builders split a key at its first and last ``/``.
 
-- ``accel_over_time`` (supp. Fig. 1) reads ``per_frame.npz`` of each row's eval artifact: one
-  array per test set and sequence, ``"<test set>/<sequence>/accel_error"``, the per-term
-  acceleration error (T−2,) in the protocol's units, NaN where a term was dropped. The window
-  seams come from the artifact's own eval config (:func:`meva.evaluation.plan_windows`).
+- ``accel_over_time`` (supp. Fig. 1) reads ``per_frame.npz`` of each row's eval artifact:
+  ``".../accel_error"``, the per-term acceleration error (T−2,) in the protocol's units, NaN
+  where a term was dropped (``.../mpjpe`` (T,) is there too, unused). The window seams come
+  from the artifact's own eval config (:func:`meva.evaluation.plan_windows`).
 - ``coarse_vs_fine`` (Fig. 4) reads ``coarse_fine.npz`` of MEVA's eval artifact:
-  ``"<test set>/<sequence>/gt_joints"``, ``".../vme_joints"`` and ``".../mrr_joints"``, each
-  (T, 14, 3) common-14 joints in metres (ground truth, the coarse VME output decoded by the VAE,
-  the refined MRR output).
+  ``".../gt_joints"``, ``".../vme_joints"`` and ``".../mrr_joints"``, each (T, 14, 3) common-14
+  joints in metres (ground truth, NaN on frames the protocol excludes; the coarse VME motion
+  decoded by the VAE, stitched and post-filtered like the output and posed with its shape; the
+  refined MRR output, the joints the metrics were computed from).
 
 Both draw the longest sequence of the figure's test set. Drawing uses matplotlib's Agg canvas.
 """
@@ -34,6 +39,7 @@ __all__ = ["COARSE_FINE_FILE", "PER_FRAME_FILE", "FigureOutcome", "build_figure"
 
 log = logging.getLogger(__name__)
 
+# The names meva.training.video_stage writes (not imported from there: it loads Lightning).
 PER_FRAME_FILE = "per_frame.npz"
 COARSE_FINE_FILE = "coarse_fine.npz"
 _COARSE_FINE_PARTS = ("gt_joints", "vme_joints", "mrr_joints")
@@ -62,9 +68,12 @@ def _load_npz(result: RunResult, name: str) -> dict[str, np.ndarray]:
     artifact_path = result.plan.runs_dir / "eval" / result.plan.key
     path = artifact_path / name
     if not path.is_file():
+        other = (" (or its model is not MEVA: only MEVA has a coarse VME motion)"
+                 if name == COARSE_FINE_FILE else "")  # fmt: skip
         raise _UnavailableError(
-            f"the eval artifact {result.plan.key} has no {name}: the eval stage does not write "
-            "it yet (see docs/report.md, 'Figures', for the arrays it must hold)"
+            f"the eval artifact {result.plan.key} has no {name}: it was evaluated before the "
+            f"eval stage wrote {name}{other}; delete eval/{result.plan.key} from the run store "
+            "and rerun the row to re-evaluate it (the trained model is reused)"
         )
     try:
         with np.load(path, allow_pickle=False) as data:
@@ -76,7 +85,8 @@ def _load_npz(result: RunResult, name: str) -> dict[str, np.ndarray]:
 
 
 def _sequences(arrays: Mapping[str, np.ndarray], test_set: str, part: str) -> dict[str, np.ndarray]:
-    """``sequence name → array`` of one test set from ``<test set>/<sequence>/<part>`` keys."""
+    """``sequence → array`` of one test set from ``<test set>/<sequence>/<part>`` keys (the
+    sequence may hold ``/``: it is ``<dataset>/<sequence name>``)."""
     prefix, suffix = f"{test_set}/", f"/{part}"
     return {k[len(prefix) : -len(suffix)]: v for k, v in arrays.items()
             if k.startswith(prefix) and k.endswith(suffix)}  # fmt: skip
@@ -114,7 +124,7 @@ def _accel_over_time(spec: FigureSpec, results: Sequence[RunResult], path: Path)
               if row.id == r.plan.row_id}  # fmt: skip
     curves = {labels[r.plan.row_id]: c[name] for r, c in zip(results, per_row, strict=True)}
     units = str(eval_cfg.get("accel_units", "mm/frame^2")).replace("^2", "²")
-    title = f"{spec.title} ({test_set}/{name})"
+    title = f"{spec.title}\n{name}"  # <dataset>/<sequence>; the dataset is the test set
     return plot_accel_error_over_time(
         curves, path, seams=seams, fps=float(eval_cfg["fps"]), units=units, title=title
     )
@@ -135,6 +145,7 @@ def plot_coarse_vs_fine(
     from meva.evaluation.metrics import accel_error_per_frame, align_by_pelvis
 
     arrays = {"ground truth": gt, "VME (coarse)": vme, "MRR (refined)": mrr}
+    colours = dict(zip(arrays, ("C0", "C1", "C2"), strict=True))  # the same in every panel
     for label, array in arrays.items():
         if array.ndim != 3 or array.shape[1:] != (14, 3) or array.shape != gt.shape:
             raise ValueError(f"{label}: expected (T, 14, 3) like the ground truth {gt.shape}, "
@@ -148,13 +159,14 @@ def plot_coarse_vs_fine(
     for label, array in arrays.items():
         trajectory = align_by_pelvis(array)[:, joint] * 1000.0
         for axis in range(3):
-            axes[axis].plot(t, trajectory[:, axis], linewidth=1.0, label=label)
+            axes[axis].plot(t, trajectory[:, axis], linewidth=1.0, label=label,
+                            color=colours[label])  # fmt: skip
     for axis, name in enumerate("xyz"):
         axes[axis].set_ylabel(f"{joint_name} {name} (mm)")
         axes[axis].grid(True, alpha=0.3)
     for label in ("VME (coarse)", "MRR (refined)"):
         error = accel_error_per_frame(arrays[label], gt)
-        axes[3].plot(t[1:-1], error, linewidth=1.0, label=label)
+        axes[3].plot(t[1:-1], error, linewidth=1.0, label=label, color=colours[label])
     axes[3].set_ylabel("accel. error (mm/frame²)")
     axes[3].set_xlabel("time (s)")
     axes[3].grid(True, alpha=0.3)
@@ -189,7 +201,7 @@ def _coarse_vs_fine(spec: FigureSpec, results: Sequence[RunResult], path: Path) 
     fps = float(_eval_config(result).get("fps", 30.0))
     return plot_coarse_vs_fine(*(parts[p][name] for p in _COARSE_FINE_PARTS),
                                COMMON14_NAMES.index(joint_name), path, fps,
-                               f"{spec.title} ({test_set}/{name})", joint_name)  # fmt: skip
+                               f"{spec.title}\n{name}", joint_name)  # fmt: skip
 
 
 _BUILDERS: dict[str, Callable[[FigureSpec, Sequence[RunResult], Path], Path]] = {

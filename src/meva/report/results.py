@@ -72,8 +72,24 @@ def _commit(artifact: Any) -> str:
     return f"{commit}{' (dirty)' if git.get('dirty') else ''}"
 
 
-def _test_cards(artifact: Any) -> dict[str, str]:
-    """Eval artifacts: each test set's protocol card with its frame and sequence counts."""
+def _counted_card(protocol: Any, counts: Any) -> str | None:
+    if not isinstance(protocol, str) or not isinstance(counts, dict):
+        return None
+    frames, sequences = counts.get("n_frames"), counts.get("n_sequences")
+    if not all(isinstance(n, int) and not isinstance(n, bool) for n in (frames, sequences)):
+        return None
+    return f"{protocol} | {frames} frames, {sequences} sequences"
+
+
+def _test_cards(artifact: Any, metrics: dict[str, Any]) -> dict[str, str]:
+    """Eval artifacts: each test set's protocol card with its frame and sequence counts, from
+    ``metrics.json`` (``protocol`` and ``counts``); artifacts evaluated before the eval stage
+    wrote ``counts`` have the same cards in ``per_sequence.json``."""
+    counts = metrics.get("counts")
+    if isinstance(counts, dict):
+        cards = {str(name): _counted_card(metrics.get("protocol"), c) for name, c in counts.items()}
+        if cards and all(cards.values()):
+            return cards
     try:
         per_sequence = artifact.read_json("per_sequence.json")
     except (OSError, ValueError):
@@ -96,7 +112,7 @@ def lookup(plan: RunPlan) -> RunResult:
             return RunResult(plan, "unreadable", f"metrics.json: {error}")
         if not isinstance(metrics, dict):
             return RunResult(plan, "unreadable", "metrics.json does not hold a mapping")
-        cards = _test_cards(artifact) if plan.stage == "eval" else {}
+        cards = _test_cards(artifact, metrics) if plan.stage == "eval" else {}
         return RunResult(plan, "done", metrics=metrics, commit=_commit(artifact), test_cards=cards)
     if status is Status.BROKEN:
         problems = "; ".join(artifact.verify()) or "manifest mismatch"

@@ -261,8 +261,10 @@ def _protocol_lines(table: Table) -> list[str]:
 def _cards(result: RunResult, sources: set[str]) -> list[str]:
     """The protocol card(s) of a done run, for the test sets / splits the table shows.
 
-    eval: each test set's card with its frame count (``per_sequence.json``), else the protocol
-    line of ``metrics.json``; vae: its protocol mapping as one line, with each split's frames.
+    eval: each test set's card with its frame and sequence counts (``metrics.json``'s
+    ``counts``, or ``per_sequence.json`` for older artifacts: :attr:`RunResult.test_cards`), else
+    the protocol line of ``metrics.json``; vae: its protocol mapping as one line, with each
+    split's frames.
     """
     protocol = result.metrics.get("protocol") if result.done else None
     if protocol is None:

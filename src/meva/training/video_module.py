@@ -19,7 +19,8 @@ prediction, which validation and the ``eval`` stage share.
 - torch's RNG state is stored in checkpoints (dropout), so a resumed run continues exactly.
 
 :func:`predict_sequence` runs a model over one whole sequence (N, D) with
-:func:`meva.evaluation.windows.run_windowed` and stitches 6D pose, shape and camera;
+:func:`meva.evaluation.windows.run_windowed` and stitches 6D pose, shape and camera (and any
+extra per-frame output asked for, such as MEVA's coarse VME pose);
 :func:`sequence_outputs` then applies an optional rotation post-filter and the body model.
 """
 
@@ -63,20 +64,28 @@ def predict_sequence(
     overlap: int,
     seam: str,
     chunk_size: int,
+    extra: Sequence[str] = (),
 ) -> dict[str, torch.Tensor]:
-    """One sequence's features (N, D) → ``pose_6d`` (N, 144), ``shape`` (N, 10), ``cam`` (N, 3).
+    """One sequence's features (N, D) → ``pose_6d`` (N, 144), ``shape`` (N, 10), ``cam`` (N, 3),
+    and each per-frame output named in ``extra`` (e.g. MEVA's coarse ``vme_pose_6d`` (N, 144)).
 
-    All windows of the sequence run as batches of at most ``chunk_size`` windows; the outputs are
-    stitched by the seam mode (``blend`` cross-fades the 6D pose, which is re-orthonormalised
-    downstream). Runs under ``torch.no_grad()``; the caller sets eval mode.
+    All windows of the sequence run as batches of at most ``chunk_size`` windows; every output is
+    stitched the same way, by the seam mode (``blend`` cross-fades the 6D poses, which are
+    re-orthonormalised downstream). Runs under ``torch.no_grad()``; the caller sets eval mode.
+    An ``extra`` key the model does not output raises a ValueError naming it.
     """
     if not isinstance(features, torch.Tensor) or features.dim() != 2:
         got = tuple(features.shape) if isinstance(features, torch.Tensor) else type(features)
         raise ValueError(f"features: expected one sequence (N, D), got {got}")
+    keys = tuple(dict.fromkeys((*_STITCHED, *extra)))
 
     def run(batch: torch.Tensor) -> dict[str, torch.Tensor]:
         out = model(batch, with_smpl24=False)
-        return {k: out[k] for k in _STITCHED}
+        missing = [k for k in keys if k not in out]
+        if missing:
+            raise ValueError(f"predict_sequence: {type(model).__name__} outputs no {missing} "
+                             f"(it outputs {sorted(out)})")  # fmt: skip
+        return {k: out[k] for k in keys}
 
     return run_windowed(run, features, window, overlap, seam, chunk_size)
 

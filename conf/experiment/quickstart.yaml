@@ -37,7 +37,11 @@ vae:
     pca_windows: 4096
 
 # The video model at quickstart sizes: narrower encoder and regressor than the paper's (1024),
-# a short budget (120 steps) and a learning rate raised for it (the paper: 5e-5 over 50,000 steps).
+# a short budget (1,000 steps of 32 windows, about 5 min on 2 free cores) and a learning rate
+# raised for it (the paper: 5e-5 over 50,000 steps), plateau patience 2 epochs for 10 epochs.
+# 120 steps of 16 windows (the previous preset) left MEVA at 147 mm MPJPE on `wild`, worse than
+# a frame-wise MLP (110.8 mm, tests/benchmarks/calibrate_video.py); with this budget the
+# validation MPJPE was 95.8 mm after 6 of the 10 epochs (test numbers: reports/table2_sota.md).
 model:
   encoder:
     hidden_size: 256
@@ -46,7 +50,8 @@ model:
   init_mlp_hidden: 128
   training:
     lr: 1.0e-3
-    batch_size: 16
-    iters_per_epoch: 40
-    epochs: 3
+    batch_size: 32
+    iters_per_epoch: 100
+    epochs: 10
+    lr_patience: 2
     eval_chunk_size: 64

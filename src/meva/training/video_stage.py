@@ -38,8 +38,10 @@ features of different sizes across splits, or an evaluation window the model can
 from __future__ import annotations
 
 import inspect
+import itertools
 import json
 import logging
+import math
 import time
 import warnings
 from collections.abc import Mapping, Sequence
@@ -53,7 +55,7 @@ import torch
 from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
-from torch.utils.data import DataLoader
+from torch.utils.data import DataLoader, DistributedSampler, Sampler
 
 from meva.evaluation.filters import RotationFilter
 from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
@@ -64,6 +66,7 @@ from meva.models.regressor import IterativeRegressor
 from meva.models.temporal import TemporalEncoder
 from meva.models.vae import MotionVAE
 from meva.models.vibe import VIBE, MotionDiscriminator, build_vibe
+from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.vae_module import check_checkpoint_architecture, checkpoint_hparams
 from meva.training.video_losses import VideoLoss
 from meva.training.video_module import (
@@ -379,9 +382,29 @@ class _MotionWindowCollate:
         return aa[:, :, 1:].flatten(2).float()
 
 
+class _RankBatches(Sampler[list[int]]):
+    """Under DDP, one rank's share of a batch sampler: batches ``rank, rank + world, …``."""
+
+    def __init__(self, batches: Sampler[list[int]], rank: int, world: int) -> None:
+        if len(batches) % world:
+            raise ValueError(f"batches: {len(batches)} do not split evenly over {world} ranks")
+        self.batches, self.rank, self.world = batches, rank, world
+
+    def __len__(self) -> int:
+        return len(self.batches) // self.world
+
+    def __iter__(self) -> Any:
+        return itertools.islice(iter(self.batches), self.rank, None, self.world)
+
+
 class _VideoData(lightning.LightningDataModule):
     """Mixed 2D/3D training batches (re-drawn every epoch), whole validation sequences, and, with
-    a discriminator, real motion windows."""
+    a discriminator, real motion windows.
+
+    Under DDP an epoch's ``iters`` batches (rounded up to a multiple of the world size) are dealt
+    out over the ranks, so every optimiser step sees ``world × batch_size`` windows and an epoch
+    has ``ceil(iters / world)`` steps; every rank validates on all sequences (the same
+    ``val/*`` values everywhere, which the plateau schedule and ``best.ckpt`` depend on)."""
 
     def __init__(
         self, train: Mapping[str, VideoDatasetPart], val: Sequence[VideoSequence], seqlen: int,
@@ -406,17 +429,21 @@ class _VideoData(lightning.LightningDataModule):
         # Called every epoch (reload_dataloaders_every_n_epochs=1), also after a resume, so an
         # epoch's batches depend only on (seed, epoch).
         epoch = self.trainer.current_epoch if self.trainer is not None else 0
+        world = self.trainer.world_size if self.trainer is not None else 1
+        rank = self.trainer.global_rank if self.trainer is not None else 0
         dataset, sampler = mixed_training_set(
-            self.train_parts, self.seqlen, self.batch_size, self.ratio_2d, self.iters, self.seed,
-            self.tail,
+            self.train_parts, self.seqlen, self.batch_size, self.ratio_2d,
+            math.ceil(self.iters / world) * world, self.seed, self.tail,
         )  # fmt: skip
         sampler.set_epoch(epoch)
-        loader = self._loader(dataset, batch_sampler=sampler, collate_fn=collate_windows)
+        batches = sampler if world == 1 else _RankBatches(sampler, rank, world)
+        loader = self._loader(dataset, batch_sampler=batches, collate_fn=collate_windows)
         if self.motion is None:
             return loader
         self.motion.set_epoch(epoch)
+        shard = None if world == 1 else DistributedSampler(self.motion, world, rank, shuffle=False)
         motion = self._loader(self.motion, batch_size=self.batch_size, shuffle=False,
-                              collate_fn=_MotionWindowCollate())  # fmt: skip
+                              sampler=shard, collate_fn=_MotionWindowCollate())  # fmt: skip
         return {"video": loader, "motion": motion}
 
     def val_dataloader(self) -> DataLoader:
@@ -559,7 +586,7 @@ def evaluate_sequences(
 
 def _trainer(cfg: DictConfig, out_dir: Path, training: Mapping[str, Any]) -> lightning.Trainer:
     trainer_cfg = dict(_plain(cfg.trainer))
-    clash = sorted(set(trainer_cfg) & set(_TRAINER_KEYS_OWNED))
+    clash = sorted(set(trainer_cfg) & {*_TRAINER_KEYS_OWNED, "use_distributed_sampler"})
     if clash:
         raise ValueError(
             f"trainer: {clash} are set by the video stage from model.training; remove them from "
@@ -587,6 +614,7 @@ def _trainer(cfg: DictConfig, out_dir: Path, training: Mapping[str, Any]) -> lig
         max_epochs=int(training["epochs"]),
         check_val_every_n_epoch=int(training["val_every_n_epochs"]),
         reload_dataloaders_every_n_epochs=1,
+        use_distributed_sampler=False,  # _VideoData deals the training batches out itself
         callbacks=callbacks,
         logger=loggers,
         default_root_dir=out_dir,
@@ -650,7 +678,8 @@ def run_video_stage(
     """
     warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if not is_follower():  # a DDP follower trains in rank 0's folder and creates nothing
+        out_dir.mkdir(parents=True, exist_ok=True)
     model_cfg = _plain(cfg.model)
     check_model_config(model_cfg)
     training = model_cfg["training"]
@@ -699,8 +728,15 @@ def run_video_stage(
     with warnings.catch_warnings():
         # A pretrained VAE is frozen in eval mode on purpose (MEVA.train keeps it there).
         warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
+        # Every DDP rank validates on all sequences, so the epoch values need no sync_dist.
+        warnings.filterwarnings("ignore", message=r"It is recommended to use `self.log\(.*sync_")
         trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
     train_seconds = time.perf_counter() - started - data_seconds
+    if not writes_stage_files(trainer):
+        log.info("Video training done on rank %d after %d steps; rank 0 evaluates the selected "
+                 "checkpoint and exports %s", trainer.global_rank, trainer.global_step,
+                 MODEL_FILE)  # fmt: skip
+        return {"global_step": int(trainer.global_step), "train_seconds": train_seconds}
 
     best = out_dir / "checkpoints" / "best.ckpt"
     chosen = best if best.is_file() else last
@@ -712,7 +748,7 @@ def run_video_stage(
     val = evaluate_sequences(model, val_sequences, validation_protocol(seqlen),
                              training["eval_chunk_size"])  # fmt: skip
     _export(module, cfg, vae_cfg, feature_dim, out_dir / MODEL_FILE, selected, val["metrics"])
-    frames = module.batches_this_session * training["batch_size"] * seqlen
+    frames = module.batches_this_session * training["batch_size"] * seqlen * trainer.world_size
     metrics = {
         "model": model_cfg["name"],
         "selected": selected,

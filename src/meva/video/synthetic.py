@@ -39,7 +39,7 @@ import os
 import shutil
 import tempfile
 import zlib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,6 +64,12 @@ from meva.video.camera import (
     smpl_to_camera,
 )
 from meva.video.dataset import NUM_KEYPOINTS, VideoDatasetPart, VideoSequence
+from meva.video.synthetic_config import (
+    CameraRanges,
+    Flavour,
+    OcclusionSpec,
+    SyntheticVideoConfig,
+)
 
 __all__ = [
     "FORMAT_VERSION",
@@ -89,194 +95,6 @@ LIMB_GROUPS: Mapping[str, tuple[tuple[int, ...], tuple[int, ...]]] = {
 }
 _DETECTOR_CONFIDENCE = (0.6, 1.0)
 _ARRAYS_3D = ("joints3d", "joints3d_smpl24", "pose", "betas", "trans")
-
-
-# ----------------------------------------------------------------------------------------------
-# Configuration
-
-
-def _pair(value: Sequence[float], name: str) -> tuple[float, float]:
-    lo, hi = (float(v) for v in value)
-    if lo > hi:
-        raise ValueError(f"{name}: expected [low, high] with low ≤ high, got {list(value)}")
-    return lo, hi
-
-
-@dataclass(frozen=True)
-class CameraRanges:
-    """Uniform ranges the camera of each sequence is drawn from (metres, degrees, deg/s)."""
-
-    distance: tuple[float, float]
-    height: tuple[float, float]
-    heading_deg: tuple[float, float]
-    pan_deg_per_s: tuple[float, float]
-    follow: bool
-    follow_seconds: float
-    focal_px: float
-    image_size: tuple[int, int]
-
-    def __post_init__(self) -> None:
-        for name in ("distance", "height", "heading_deg", "pan_deg_per_s"):
-            object.__setattr__(self, name, _pair(getattr(self, name), f"camera.{name}"))
-        if self.distance[0] <= 0:
-            raise ValueError(f"camera.distance: expected positive metres, got {self.distance}")
-        width, height = (int(v) for v in self.image_size)
-        object.__setattr__(self, "image_size", (width, height))
-        CameraIntrinsics(self.focal_px, width, height)  # validates
-
-
-@dataclass(frozen=True)
-class NoiseLevels:
-    """Per-frame Gaussian noise std: ``pose`` on the 6D pose evidence, ``keypoints`` on the
-    crop-normalised keypoint evidence, ``feature`` added to the features, ``detector`` on the
-    keypoint labels of 2D-only sequences."""
-
-    pose: float
-    keypoints: float
-    feature: float
-    detector: float
-
-    def __post_init__(self) -> None:
-        for name in ("pose", "keypoints", "feature", "detector"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"noise.{name}: expected a std ≥ 0, got {getattr(self, name)}")
-
-
-@dataclass(frozen=True)
-class OcclusionSpec:
-    """Occlusion segments: the fraction of frames occluded per sequence is drawn from ``rate``,
-    each segment's length (frames) from ``segment_frames``; the corrupted evidence is
-    ``(1 − strength)·true + strength·occluder``."""
-
-    rate: tuple[float, float]
-    segment_frames: tuple[int, int]
-    strength: float
-
-    def __post_init__(self) -> None:
-        rate = _pair(self.rate, "occlusion.rate")
-        if not (rate[0] >= 0.0 and rate[1] < 1.0):
-            raise ValueError(f"occlusion.rate: expected fractions in [0, 1), got {list(rate)}")
-        lo, hi = (int(v) for v in self.segment_frames)
-        if not 1 <= lo <= hi:
-            raise ValueError(f"occlusion.segment_frames: expected 1 ≤ low ≤ high, got {[lo, hi]}")
-        if not 0.0 <= self.strength <= 1.0:
-            raise ValueError(f"occlusion.strength: expected a value in [0, 1], got {self.strength}")
-        object.__setattr__(self, "rate", rate)
-        object.__setattr__(self, "segment_frames", (lo, hi))
-
-
-@dataclass(frozen=True)
-class Flavour:
-    """How a family of videos is filmed and corrupted (``wild``, ``studio``, …)."""
-
-    camera: CameraRanges
-    noise: NoiseLevels
-    occlusion: OcclusionSpec
-    appearance_strength: float
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> Flavour:
-        d = dict(d)
-        return cls(
-            camera=CameraRanges(**d.pop("camera")),
-            noise=NoiseLevels(**d.pop("noise")),
-            occlusion=OcclusionSpec(**d.pop("occlusion")),
-            **d,
-        )
-
-
-@dataclass(frozen=True)
-class SyntheticDatasetSpec:
-    """One simulated dataset of a split: ``sequences`` films of up to ``frames`` frames each.
-
-    ``kind`` is ``3d`` (full labels) or ``2d`` (keypoints only); ``stride`` cuts its training
-    windows; ``w_smpl``/``w_3d`` weight its SMPL and 3D losses (MEVA_REFERENCE §4.4).
-    """
-
-    flavour: str
-    kind: str
-    sequences: int
-    frames: int
-    stride: int
-    w_smpl: float
-    w_3d: float
-
-    def __post_init__(self) -> None:
-        if self.kind not in ("2d", "3d"):
-            raise ValueError(f"kind: expected '2d' or '3d', got {self.kind!r}")
-        if self.sequences < 1 or self.frames < 1 or self.stride < 1:
-            raise ValueError(
-                f"sequences/frames/stride: expected positive integers, got "
-                f"{self.sequences}/{self.frames}/{self.stride}"
-            )
-        if self.kind == "2d" and (self.w_smpl or self.w_3d):
-            raise ValueError("a 2d dataset has no SMPL or 3D labels: set w_smpl and w_3d to 0")
-
-
-@dataclass(frozen=True)
-class BackboneSpec:
-    """The frozen backbone's size and seed (see :class:`~meva.video.backbone.FrozenBackbone`)."""
-
-    seed: int
-    hidden_dim: int
-    num_layers: int
-    appearance_dim: int
-    keypoint_weight: float
-
-
-@dataclass(frozen=True)
-class SyntheticVideoConfig:
-    """The whole ``video=synthetic`` config group (``conf/video/synthetic.yaml``)."""
-
-    seed: int
-    fps: float
-    feature_dim: int
-    betas_std: float
-    bbox_scale: float
-    seqlen: int
-    data_2d_ratio: float
-    tail_window: bool
-    backbone: BackboneSpec
-    flavours: Mapping[str, Flavour]
-    splits: Mapping[str, Mapping[str, SyntheticDatasetSpec]]
-
-    @classmethod
-    def from_cfg(cls, cfg: DictConfig | Mapping[str, Any]) -> SyntheticVideoConfig:
-        """Build from the config group; unknown or missing keys raise TypeError."""
-        d = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
-        d = dict(d)
-        name = d.pop("name", "synthetic")
-        if name != "synthetic":
-            raise ValueError(f"video.name: expected 'synthetic', got {name!r}")
-        flavours = {k: Flavour.from_dict(v) for k, v in d.pop("flavours").items()}
-        splits = {
-            split: {ds: SyntheticDatasetSpec(**spec) for ds, spec in datasets.items()}
-            for split, datasets in d.pop("splits").items()
-        }
-        for split, datasets in splits.items():
-            for ds, spec in datasets.items():
-                if spec.flavour not in flavours:
-                    raise ValueError(
-                        f"video.splits.{split}.{ds}.flavour: {spec.flavour!r} is not one of "
-                        f"{sorted(flavours)}"
-                    )
-        return cls(
-            backbone=BackboneSpec(**d.pop("backbone")), flavours=flavours, splits=splits, **d
-        )
-
-    def make_backbone(self) -> FrozenBackbone:
-        """The frozen backbone every split of this config shares."""
-        b = self.backbone
-        return FrozenBackbone(
-            feature_dim=self.feature_dim,
-            num_keypoints=NUM_KEYPOINTS,
-            appearance_dim=b.appearance_dim,
-            hidden_dim=b.hidden_dim,
-            num_layers=b.num_layers,
-            keypoint_weight=b.keypoint_weight,
-            appearance_strength=1.0,
-            seed=b.seed,
-        )
 
 
 # ----------------------------------------------------------------------------------------------

@@ -13,10 +13,10 @@ from video_fixtures import write_vibe_db
 
 from meva.safe_pickle import UnsafePickleError
 from meva.video.dataset import collate_windows, mixed_training_set
+from meva.video.joblib_reader import load_pickled
 from meva.video.vibe_db import (
     JOINT_NAMES,
     db_sequences,
-    load_pickled,
     read_vibe_db,
     to_common14,
     vibe_split,

@@ -1,7 +1,7 @@
 """3DPW sequence pickles (``sequenceFiles/{train,validation,test}/*.pkl``) as per-person clips.
 
 Each file is a Python 2 pickle (read with latin-1 through the restricted unpickler of
-:func:`meva.video.vibe_db.load_pickled`: numpy arrays and builtins only) holding, per person
+:func:`meva.video.joblib_reader.load_pickled`: numpy arrays and builtins only) holding, per person
 ``p``: ``poses[p]`` (N, 72) SMPL axis-angle and ``trans[p]`` (N, 3) in 3DPW's world frame,
 ``betas[p]`` (≥ 10,), ``campose_valid[p]`` (N,) and ``poses2d[p]`` (N, 3, 18) OpenPose-style
 keypoints; shared by all people: ``cam_poses`` (N, 4, 4) world→camera extrinsics (OpenCV camera,
@@ -30,7 +30,7 @@ import torch
 from meva.geometry.body import BodyModel
 from meva.motion.clip import MotionClip
 from meva.video.camera import smpl_to_camera
-from meva.video.vibe_db import load_pickled
+from meva.video.joblib_reader import load_pickled
 
 __all__ = ["THREEDPW_FPS", "ThreeDPWPerson", "read_3dpw_sequence", "read_3dpw_split"]
 

@@ -15,7 +15,7 @@ from meva.geometry.body import BodyModel
 from meva.models.meva import MEVA
 from meva.models.vae import MotionVAE
 from meva.models.vibe import VIBE
-from meva.training.video_stage import build_video_model
+from meva.training.video_model import build_video_model
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 ABLATIONS = sorted(p.stem for p in (CONF / "ablation").glob("*.yaml"))

@@ -160,7 +160,7 @@ def _stage_fn(cfg: DictConfig, plan: StagePlan, done: Mapping[str, Any]) -> Call
                 )
             vae_ckpt = vae.artifact.path / str(vae.metrics["checkpoint"])
         return lambda artifact, resume: run_video_stage(cfg, artifact.path, resume, vae_ckpt)
-    from meva.training.video_stage import run_eval_stage
+    from meva.training.eval_stage import run_eval_stage
 
     video_ckpt = done["video"].artifact.path / "model.pt"
     return lambda artifact, resume: run_eval_stage(cfg, artifact.path, video_ckpt)

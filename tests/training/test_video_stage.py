@@ -18,15 +18,18 @@ from omegaconf import OmegaConf
 
 from meva.evaluation.metrics import accel_error_per_frame
 from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
+from meva.geometry.body import build_body_model
 from meva.geometry.rotations import rot6d_to_rotmat
 from meva.report import figures
 from meva.report.compose import RowComposer, RunPlan
 from meva.report.results import lookup
 from meva.report.specs import load_figure_specs
 from meva.store import RunStore, run_stage
-from meva.training import video_stage
+from meva.training import eval_stage, video_stage
 from meva.training.vae_module import VAELitModule
+from meva.training.video_model import load_video_model
 from meva.training.video_module import predict_sequence
+from meva.video.dataset import video_split
 
 pytestmark = [
     pytest.mark.filterwarnings("ignore:Checkpoint directory .* exists and is not empty"),
@@ -122,7 +125,7 @@ def test_video_stage_trains_selects_on_validation_and_exports(vae_checkpoint, tr
 def plain_eval(root: Path, trained) -> tuple[Path, dict]:
     """The tiny MEVA evaluated under the default protocol (overlap-10 cut windows)."""
     out = root / "eval" / "plain"
-    return out, video_stage.run_eval_stage(_cfg(root), out, trained[0] / "model.pt")
+    return out, eval_stage.run_eval_stage(_cfg(root), out, trained[0] / "model.pt")
 
 
 def _npz(path: Path) -> dict[str, np.ndarray]:
@@ -140,7 +143,7 @@ def test_eval_stage_scores_every_test_set_with_the_protocol(root, trained, plain
         for key in ("mpjpe", "pa_mpjpe", "accel_error", "pve", "mpjpe_occluded"):
             assert key in metrics and metrics[key] == metrics[key], key  # present, not NaN
     assert "post-filter=none" in plain["protocol"] and "W=12 O=10 seam=cut" in plain["protocol"]
-    filtered = video_stage.run_eval_stage(_cfg(root, "+ablation=slerp_filter"),
+    filtered = eval_stage.run_eval_stage(_cfg(root, "+ablation=slerp_filter"),
                                           root / "eval" / "slerp", out / "model.pt")  # fmt: skip
     assert "post-filter=average" in filtered["protocol"]
     # The average filter smooths the rotations, so the predicted joints accelerate less.
@@ -163,8 +166,8 @@ def test_eval_stage_scores_every_test_set_with_the_protocol(root, trained, plain
 def test_eval_stage_writes_the_arrays_the_figures_read(root, trained, plain_eval) -> None:
     out, summary = plain_eval
     cfg = _cfg(root)
-    assert video_stage.PER_FRAME_FILE == figures.PER_FRAME_FILE == "per_frame.npz"
-    assert video_stage.COARSE_FINE_FILE == figures.COARSE_FINE_FILE == "coarse_fine.npz"
+    assert eval_stage.PER_FRAME_FILE == figures.PER_FRAME_FILE == "per_frame.npz"
+    assert eval_stage.COARSE_FINE_FILE == figures.COARSE_FINE_FILE == "coarse_fine.npz"
     per_sequence = json.loads((out / "per_sequence.json").read_text())
     written = json.loads((out / "metrics.json").read_text())
     curves, joints = _npz(out / "per_frame.npz"), _npz(out / "coarse_fine.npz")
@@ -214,9 +217,9 @@ def test_vme_joints_are_the_decoded_coarse_motion_stitched_like_the_output(
     """The first window's kept frames (cut seams: local [0, W − O/2)) of vme_joints are the VME
     pose of that window, posed with the output's shape."""
     cfg = _cfg(root)
-    body = video_stage.build_body_model(**OmegaConf.to_container(cfg.body))
-    model, _ = video_stage.load_video_model(trained[0] / "model.pt", body)
-    seq = video_stage.video_split(cfg, "test")["wild"].sequences[0]
+    body = build_body_model(**OmegaConf.to_container(cfg.body))
+    model, _ = load_video_model(trained[0] / "model.pt", body)
+    seq = video_split(cfg, "test")["wild"].sequences[0]
     features = torch.from_numpy(np.asarray(seq.features, dtype=np.float32))
     with torch.no_grad():
         direct = model(features[None, :12], with_smpl24=False)
@@ -231,8 +234,8 @@ def test_vme_only_writes_coarse_joints_equal_to_its_output(root, vae_checkpoint,
     cfg = _cfg(root, "+ablation=vme_only", "model.training.epochs=1")
     out = root / "runs" / "vme_only"
     video_stage.run_video_stage(cfg, out, resume=False, vae_checkpoint=vae_checkpoint)
-    with caplog.at_level(logging.INFO, logger=video_stage.__name__):
-        video_stage.run_eval_stage(cfg, root / "eval" / "vme_only", out / "model.pt")
+    with caplog.at_level(logging.INFO, logger=eval_stage.__name__):
+        eval_stage.run_eval_stage(cfg, root / "eval" / "vme_only", out / "model.pt")
     assert "vme_joints equal to mrr_joints" in caplog.text
     joints = _npz(root / "eval" / "vme_only" / "coarse_fine.npz")
     vme = sorted(k for k in joints if k.endswith("/vme_joints"))
@@ -253,7 +256,7 @@ def test_report_draws_both_figures_from_real_eval_artifacts(root, trained, tmp_p
             stage = plan.stage_plan
 
             def evaluate_row(artifact, resume, cfg=plan.cfg):
-                return video_stage.run_eval_stage(cfg, artifact.path, trained[0] / "model.pt")
+                return eval_stage.run_eval_stage(cfg, artifact.path, trained[0] / "model.pt")
 
             run_stage(RunStore(plan.runs_dir), stage.stage, stage.key, stage.config,
                       evaluate_row, upstream=stage.upstream)  # fmt: skip
@@ -297,15 +300,15 @@ def test_vibe_trains_without_vae_and_with_its_discriminator(root, caplog) -> Non
     assert metrics["model"] == "vibe" and metrics["global_step"] == 2 * 3
     log = (out / "logs" / "metrics.csv").read_text()
     assert "train/disc_real" in log and "train/adv_gen" in log
-    body = video_stage.build_body_model(**OmegaConf.to_container(cfg.body))
-    model, meta = video_stage.load_video_model(out / "model.pt", body)
+    body = build_body_model(**OmegaConf.to_container(cfg.body))
+    model, meta = load_video_model(out / "model.pt", body)
     assert model.discriminator is not None and meta["vae"] is None
     # VIBE has no coarse motion: its evaluation writes per-frame curves, no coarse_fine.npz.
     evaluated = root / "eval" / "vibe"
     evaluated.mkdir(parents=True)
     (evaluated / "coarse_fine.npz").write_bytes(b"stale")
-    with caplog.at_level(logging.INFO, logger=video_stage.__name__):
-        video_stage.run_eval_stage(_cfg(root, *overrides, "eval.overlap=4"), evaluated,
+    with caplog.at_level(logging.INFO, logger=eval_stage.__name__):
+        eval_stage.run_eval_stage(_cfg(root, *overrides, "eval.overlap=4"), evaluated,
                                    out / "model.pt")  # fmt: skip
     assert "VIBE has no coarse VME motion: no coarse_fine.npz" in caplog.text
     assert not (evaluated / "coarse_fine.npz").exists()
@@ -314,7 +317,7 @@ def test_vibe_trains_without_vae_and_with_its_discriminator(root, caplog) -> Non
     with pytest.raises(ValueError, match=r"VIBE outputs no \['vme_pose_6d'\]"):
         predict_sequence(model, torch.zeros(10, 16), 8, 0, "none", 4, extra=("vme_pose_6d",))
     with pytest.raises(ValueError, match="only MEVA has a coarse VME motion, not VIBE"):
-        video_stage.evaluate_sequences(model, [], video_stage.validation_protocol(8), coarse=True)
+        eval_stage.evaluate_sequences(model, [], video_stage.validation_protocol(8), coarse=True)
 
 
 def test_missing_vae_artifact_says_what_to_run(root, monkeypatch) -> None:
@@ -338,13 +341,13 @@ def test_vae_of_another_architecture_or_window_is_refused(root, vae_checkpoint, 
 def test_eval_rejects_windows_and_features_the_model_cannot_run(root, trained) -> None:
     out, _, _ = trained
     with pytest.raises(ValueError, match=r"eval\.window=20 is longer than the model's VAE window"):
-        video_stage.run_eval_stage(_cfg(root, "eval.window=20"), root / "eval" / "w",
+        eval_stage.run_eval_stage(_cfg(root, "eval.window=20"), root / "eval" / "w",
                                    out / "model.pt")  # fmt: skip
     with pytest.raises(ValueError, match="trained on 16-d features"):
-        video_stage.run_eval_stage(_cfg(root, "video.feature_dim=8"), root / "eval" / "d",
+        eval_stage.run_eval_stage(_cfg(root, "video.feature_dim=8"), root / "eval" / "d",
                                    out / "model.pt")  # fmt: skip
     with pytest.raises(FileNotFoundError, match="stage=video"):
-        video_stage.run_eval_stage(_cfg(root), root / "eval" / "m", root / "missing.pt")
+        eval_stage.run_eval_stage(_cfg(root), root / "eval" / "m", root / "missing.pt")
 
 
 def test_unknown_model_keys_fail_before_any_work(root, monkeypatch) -> None:

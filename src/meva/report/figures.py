@@ -1,7 +1,7 @@
 """The paper's figures, drawn from files the eval stage leaves in its artifacts.
 
 Each figure of ``ablations/figures.yaml`` has a ``kind`` whose builder knows which artifact file
-it reads (the eval stage writes both: :func:`meva.training.video_stage.run_eval_stage`). Until a
+it reads (the eval stage writes both: :func:`meva.training.eval_stage.run_eval_stage`). Until a
 run is done, or when its artifact lacks that file (evaluated by an older version, or a model
 without the output), the figure is reported as not available with the reason (never drawn from
 anything else). Keys are ``"<test set>/<sequence>/<array>"``, where ``<sequence>`` is the name
@@ -39,7 +39,7 @@ __all__ = ["COARSE_FINE_FILE", "PER_FRAME_FILE", "FigureOutcome", "build_figure"
 
 log = logging.getLogger(__name__)
 
-# The names meva.training.video_stage writes (not imported from there: it loads Lightning).
+# The names meva.training.eval_stage writes (not imported from there: it loads Lightning).
 PER_FRAME_FILE = "per_frame.npz"
 COARSE_FINE_FILE = "coarse_fine.npz"
 _COARSE_FINE_PARTS = ("gt_joints", "vme_joints", "mrr_joints")

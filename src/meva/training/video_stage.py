@@ -1,4 +1,4 @@
-"""The ``video`` and ``eval`` stages: train a video model (MEVA, VIBE, an ablation), then score it.
+"""The ``video`` stage: train a video model (MEVA, VIBE, an ablation) and export it for ``eval``.
 
 :func:`run_video_stage` reads ``cfg.video`` (data), ``cfg.motion`` and ``cfg.body`` (what the
 simulated benchmark films, and the body the model poses), ``cfg.model`` (architecture, losses,
@@ -8,12 +8,14 @@ and ``cfg.seed``, and writes into ``out_dir``:
 - ``checkpoints/last.ckpt`` and ``checkpoints/best.ckpt`` (lowest validation PA-MPJPE: model
   selection on the **validation** split only);
 - ``model.pt``: the selected weights with the configs needed to rebuild the model (what ``eval``
-  reads; loaded with ``weights_only=True``);
+  reads; :mod:`meva.training.video_model`);
 - ``logs/`` (CSV) and ``tb/`` (TensorBoard); ``metrics.json`` (what the function returns).
 
 Validation uses the original trainer's scheme, independent of ``cfg.eval`` (so changing the
 evaluation protocol never retrains): non-overlapping windows of ``model.seqlen`` frames (the
-last one end-aligned), common-14 joints, hips-midpoint pelvis, valid mask on, no post-filter.
+last one end-aligned), common-14 joints, hips-midpoint pelvis, valid mask on, no post-filter;
+the selected checkpoint is scored with the eval stage's
+:func:`~meva.training.eval_stage.evaluate_sequences` under that protocol.
 
 The **mean shape and camera** that initialise the regressor (and VIBE's mean pose) come from the
 training split (:func:`training_mean_parameters`), since SPIN's ``smpl_mean_params.npz`` is not
@@ -21,23 +23,13 @@ available: the mean of the SMPL-labelled frames' betas, the mean of per-frame le
 weak-perspective cameras fitted to the labelled 2D keypoints, and per joint the chordal mean of
 the labelled rotations.
 
-:func:`run_eval_stage` rebuilds the model from ``model.pt`` and evaluates every test dataset
-(``cfg.video.splits.test``: ``wild`` and ``studio`` on the simulated benchmark) through the
-protocol ``cfg.eval`` (windows, seams, post-filter, valid mask): MPJPE, PA-MPJPE, ACC-ERR, …, PVE
-where the test set has SMPL labels, and MPJPE on frames with an occluded joint where the data
-marks occlusion. It writes ``metrics.json`` (with each test set's frame and sequence ``counts``),
-``metrics.md``, ``per_sequence.json``, ``per_frame.npz`` (per-frame curves) and, for MEVA,
-``coarse_fine.npz`` (ground truth, coarse VME and refined joints): the arrays the report's
-figures read (:func:`run_eval_stage`).
-
 Bad input fails before any training: MEVA without a VAE artifact (``FileNotFoundError`` saying to
 run ``stage=vae``), a VAE checkpoint of another architecture, a window longer than the VAE's,
-features of different sizes across splits, or an evaluation window the model cannot run.
+unknown ``model`` keys, or features of different sizes across splits.
 """
 
 from __future__ import annotations
 
-import inspect
 import itertools
 import json
 import logging
@@ -57,24 +49,24 @@ from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader, DistributedSampler, Sampler
 
-from meva.evaluation.filters import RotationFilter
-from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
+from meva.evaluation.protocol import Protocol
 from meva.geometry.body import BodyModel, build_body_model
-from meva.geometry.rotations import aa_to_rotmat, rot6d_to_aa, rot6d_to_rotmat, rotmat_to_rot6d
-from meva.models.meva import MEVA, build_meva
-from meva.models.regressor import IterativeRegressor
-from meva.models.temporal import TemporalEncoder
+from meva.geometry.rotations import aa_to_rotmat, rot6d_to_aa, rotmat_to_rot6d
+from meva.models.meva import MEVA
 from meva.models.vae import MotionVAE
-from meva.models.vibe import VIBE, MotionDiscriminator, build_vibe
+from meva.models.vibe import VIBE
+from meva.store import atomic_write
 from meva.training.distributed import is_follower, writes_stage_files
-from meva.training.vae_module import check_checkpoint_architecture, checkpoint_hparams
+from meva.training.eval_stage import evaluate_sequences
 from meva.training.video_losses import VideoLoss
-from meva.training.video_module import (
-    SequenceDataset,
-    VideoLitModule,
-    predict_sequence,
-    sequence_outputs,
+from meva.training.video_model import (
+    MODEL_FILE,
+    build_video_model,
+    check_model_config,
+    load_pretrained_vae,
+    save_video_model,
 )
+from meva.training.video_module import SequenceDataset, VideoLitModule
 from meva.video.camera import fit_weak_perspective
 from meva.video.dataset import (
     VideoDatasetPart,
@@ -84,29 +76,10 @@ from meva.video.dataset import (
     video_split,
 )
 
-__all__ = [
-    "COARSE_FINE_FILE",
-    "MODEL_FILE",
-    "MODEL_KEYS",
-    "PER_FRAME_FILE",
-    "TRAINING_KEYS",
-    "build_video_model",
-    "check_model_config",
-    "evaluate_sequences",
-    "load_pretrained_vae",
-    "load_video_model",
-    "run_eval_stage",
-    "run_video_stage",
-    "training_mean_parameters",
-]
+__all__ = ["run_video_stage", "training_mean_parameters", "validation_protocol"]
 
 log = logging.getLogger(__name__)
 
-MODEL_FILE = "model.pt"
-PER_FRAME_FILE = "per_frame.npz"  # meva.report.figures reads both files (same names there)
-COARSE_FINE_FILE = "coarse_fine.npz"
-_PER_FRAME_CURVES = ("accel_error", "mpjpe")
-_MODEL_FORMAT = "meva-video-model/2"
 _TRAINER_KEYS_OWNED = ("max_epochs", "max_steps", "callbacks", "logger", "default_root_dir",
                        "check_val_every_n_epoch", "reload_dataloaders_every_n_epochs",
                        "gradient_clip_val")  # fmt: skip
@@ -117,152 +90,8 @@ def _plain(cfg: Any) -> Any:
     return OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
 
 
-def _write_text(path: Path, text: str) -> None:
-    """Write atomically (temp file in the same folder, then rename): readers never see half."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
-def _write_npz(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
-    """Write ``arrays`` as a compressed npz, atomically (as :func:`_write_text`)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    with tmp.open("wb") as stream:
-        np.savez_compressed(stream, **arrays)
-    tmp.replace(path)
-
-
 # ----------------------------------------------------------------------------------------------
-# Building the model
-
-
-def load_pretrained_vae(
-    path: str | Path | None, vae_model_cfg: Mapping[str, Any]
-) -> tuple[MotionVAE, dict[str, Any]]:
-    """The VAE of a ``vae`` stage checkpoint (``best.ckpt``), checked against ``vae.model``, and
-    the constructor arguments it was built with."""
-    hint = (
-        "MEVA builds on a trained motion VAE: run `python src/run.py stage=vae` (with the same "
-        "vae/motion/augment config) first, or train the decoder from scratch with "
-        "+ablation=no_pretrained_vae"
-    )
-    if path is None:
-        raise FileNotFoundError(f"no VAE artifact was given to the video stage; {hint}")
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"VAE checkpoint {path} does not exist; {hint}")
-    hp = checkpoint_hparams(str(path), where="VAE checkpoint")
-    check_checkpoint_architecture(str(path), dict(vae_model_cfg))
-    built = dict(hp["model"])
-    if int(built.get("window", 90)) != int(vae_model_cfg["window"]):
-        raise ValueError(
-            f"VAE checkpoint {path} has window {built.get('window')}, the config asks for "
-            f"vae.model.window={vae_model_cfg['window']}; run `python src/run.py stage=vae` "
-            "with this config"
-        )
-    vae = MotionVAE(**built)
-    state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
-    vae_state = {k[len("vae.") :]: v for k, v in state.items() if k.startswith("vae.")}
-    if not vae_state:
-        raise ValueError(f"VAE checkpoint {path}: no 'vae.*' weights in its state_dict")
-    vae.load_state_dict(vae_state)
-    log.info("Loaded the pretrained VAE from %s (window %d, latent %d, %s first frame)",
-             path, vae.window, vae.latent_dim, vae.initial_frame)  # fmt: skip
-    return vae, built
-
-
-_SHARED_MODEL_KEYS = frozenset({"name", "seqlen", "encoder", "regressor", "loss", "training"})
-MODEL_KEYS: Mapping[str, frozenset[str]] = {
-    "meva": _SHARED_MODEL_KEYS | {"use_ste", "use_mrr", "pretrained_vae", "motion_encoder",
-                                  "init_mlp_hidden"},
-    "vibe": _SHARED_MODEL_KEYS | {"discriminator"},
-}  # fmt: skip
-TRAINING_KEYS = frozenset({
-    "lr", "weight_decay", "batch_size", "iters_per_epoch", "epochs", "lr_patience", "lr_factor",
-    "grad_clip_norm", "num_workers", "eval_chunk_size", "val_every_n_epochs", "disc_lr",
-    "disc_weight_decay",
-})  # fmt: skip
-
-
-def _check_block(block: str, values: Mapping[str, Any], cls: type, filled: set[str]) -> None:
-    """A TypeError naming ``model.<block>``'s keys that ``cls`` does not take (or that the
-    builder fills in from the data and the VAE)."""
-    taken = set(inspect.signature(cls).parameters) - filled
-    wrong = sorted(set(values) - taken)
-    if wrong:
-        raise TypeError(
-            f"model.{block}: unexpected key(s) {wrong} for {cls.__name__}; it takes {sorted(taken)}"
-        )
-
-
-def check_model_config(model_cfg: Mapping[str, Any]) -> None:
-    """Reject keys of ``model`` (and ``model.training``) that no model reads, naming them; keys
-    of the other model (e.g. MEVA's ``init_mlp_hidden`` set by a preset, under VIBE) are logged
-    as unused. The nested blocks are checked by the constructors they are passed to."""
-    name = model_cfg.get("name")
-    if name not in MODEL_KEYS:
-        raise ValueError(f"model.name: expected one of {sorted(MODEL_KEYS)}, got {name!r}")
-    keys = set(model_cfg)
-    unknown = keys - set().union(*MODEL_KEYS.values())
-    if unknown:
-        raise ValueError(
-            f"model: unknown key(s) {sorted(unknown)}; expected {sorted(MODEL_KEYS[name])}"
-        )
-    missing = MODEL_KEYS[name] - keys - {"discriminator"}
-    if missing:
-        raise ValueError(f"model={name}: missing key(s) {sorted(missing)}")
-    other = keys - MODEL_KEYS[name]
-    if other:
-        log.info("model.%s: not used by model=%s", ", model.".join(sorted(other)), name)
-    blocks = [
-        ("encoder", TemporalEncoder, {"input_dim", "output_dim"}),
-        ("regressor", IterativeRegressor, {"feature_dim", "pose_dim", "refine_pose"}),
-    ]
-    if name == "meva":
-        blocks.append(("motion_encoder", TemporalEncoder, {"input_dim", "output_dim"}))
-    elif model_cfg.get("discriminator") is not None:
-        disc = {k: v for k, v in model_cfg["discriminator"].items() if k != "enabled"}
-        _check_block("discriminator", disc, MotionDiscriminator, set())
-    for block, cls, filled in blocks:
-        _check_block(block, model_cfg[block], cls, filled)
-    loss = {k: v for k, v in model_cfg["loss"].items() if k != "w_motion_disc"}
-    _check_block("loss", loss, VideoLoss, set())
-    training = set(model_cfg["training"])
-    if training - TRAINING_KEYS:
-        raise ValueError(
-            f"model.training: unknown key(s) {sorted(training - TRAINING_KEYS)}; expected "
-            f"{sorted(TRAINING_KEYS)}"
-        )
-
-
-def build_video_model(
-    model_cfg: Mapping[str, Any], feature_dim: int, body: BodyModel, vae: MotionVAE | None
-) -> MEVA | VIBE:
-    """The network ``model_cfg`` (the resolved ``model`` config) describes, for ``feature_dim``
-    features; ``vae`` is MEVA's (pretrained or fresh) and must be None for VIBE."""
-    check_model_config(model_cfg)
-    name = model_cfg["name"]
-    if name == "meva":
-        if vae is None:
-            raise ValueError("model=meva needs a VAE (pretrained or fresh); got None")
-        return build_meva(
-            feature_dim=feature_dim, vae=vae, body=body, seqlen=int(model_cfg["seqlen"]),
-            use_ste=bool(model_cfg["use_ste"]), use_mrr=bool(model_cfg["use_mrr"]),
-            pretrained_vae=bool(model_cfg["pretrained_vae"]), encoder=dict(model_cfg["encoder"]),
-            motion_encoder=dict(model_cfg["motion_encoder"]),
-            regressor=dict(model_cfg["regressor"]),
-            init_mlp_hidden=int(model_cfg["init_mlp_hidden"]),
-        )  # fmt: skip
-    if name == "vibe":
-        if vae is not None:
-            raise ValueError("model=vibe has no VAE; got one")
-        disc = model_cfg.get("discriminator")
-        return build_vibe(
-            feature_dim=feature_dim, body=body, seqlen=int(model_cfg["seqlen"]),
-            encoder=dict(model_cfg["encoder"]), regressor=dict(model_cfg["regressor"]),
-            discriminator=None if disc is None else dict(disc),
-        )  # fmt: skip
-    raise ValueError(f"model.name: expected 'meva' or 'vibe', got {name!r}")
+# The VAE MEVA builds on
 
 
 def _vae_for(
@@ -459,125 +288,12 @@ def _motion_windows(cfg: DictConfig, seqlen: int, epoch_size: int) -> Any:
 
 
 # ----------------------------------------------------------------------------------------------
-# Evaluation shared by validation summaries and the eval stage
+# Validation
 
 
 def validation_protocol(seqlen: int, fps: float = 30.0) -> Protocol:
     """The original trainer's validation: non-overlapping windows of ``seqlen``, common-14."""
     return Protocol(window=seqlen, overlap=0, seam="none", fps=fps)
-
-
-def _coarse_joints(
-    body: BodyModel, stitched: Mapping[str, torch.Tensor], post: RotationFilter | None
-) -> torch.Tensor:
-    """MEVA's coarse VME motion of one sequence as common-14 joints (N, 14, 3), metres: the
-    stitched ``vme_pose_6d`` posed with the final output's stitched shape (VME has no shape of
-    its own) after the same rotation post-filter as the final output."""
-    rotmat = rot6d_to_rotmat(stitched["vme_pose_6d"].reshape(-1, 24, 6))
-    if post is not None:
-        rotmat = post(rotmat)
-    return body.common14(rotmat, stitched["shape"])
-
-
-def _scored_gt(seq: VideoSequence, protocol: Protocol) -> np.ndarray:
-    """Ground-truth common-14 joints (T, 14, 3) float32, NaN on frames the protocol excludes."""
-    gt = np.array(seq.joints3d, dtype=np.float32)
-    if protocol.use_valid_mask:
-        gt[~np.asarray(seq.valid, dtype=bool)] = np.nan
-    return gt
-
-
-def _per_frame(curves: Mapping[str, np.ndarray], frames: int) -> dict[str, np.ndarray]:
-    """The ``accel_error`` (T−2,) and ``mpjpe`` (T,) curves of one sequence; all-NaN when the
-    protocol kept none of its frames (``evaluate`` gives such a sequence no curves)."""
-    lengths = {"accel_error": max(frames - 2, 0), "mpjpe": frames}
-    return {k: np.asarray(curves[k]) if k in curves else np.full(lengths[k], np.nan)
-            for k in _PER_FRAME_CURVES}  # fmt: skip
-
-
-def evaluate_sequences(
-    model: MEVA | VIBE,
-    sequences: Sequence[VideoSequence],
-    protocol: Protocol,
-    chunk_size: int = 32,
-    progress: bool = False,
-    coarse: bool = False,
-) -> dict[str, Any]:
-    """Run ``model`` (eval mode) over whole ``sequences`` under ``protocol`` (windows, seams,
-    post-filter) and score them. Returns ``metrics`` (MPJPE, PA-MPJPE, ACC-ERR, …; ``pve`` when
-    every sequence has SMPL labels; ``mpjpe_occluded`` when the data marks occlusion), the
-    per-sequence values, ``n_frames`` (evaluated frames), ``n_sequences``, the protocol ``card``
-    and ``per_frame``: per sequence its ``accel_error`` (T−2,) and ``mpjpe`` (T,) curves of
-    :func:`meva.evaluation.evaluate` (protocol units, NaN where a term or frame was excluded).
-
-    Sequences are named ``<dataset>/<sequence>`` throughout. With ``coarse`` (MEVA only) the
-    result also has ``coarse_fine``: per sequence with common-14 labels ``gt_joints``
-    (NaN on excluded frames), ``vme_joints`` (:func:`_coarse_joints`: stitched like the output)
-    and ``mrr_joints`` (the final output, the joints scored under ``joint_set=common14``), each
-    (T, 14, 3) float32 in metres."""
-    if protocol.joint_set not in ("common14", "smpl24"):
-        raise ValueError(
-            f"eval.joint_set={protocol.joint_set!r}: the video models are scored on common14 or "
-            "smpl24 (the simulated and VIBE-format test sets store those joints)"
-        )
-    if coarse and not isinstance(model, MEVA):
-        raise ValueError(f"coarse=True: only MEVA has a coarse VME motion, not "
-                         f"{type(model).__name__}")  # fmt: skip
-    key = "joints3d" if protocol.joint_set == "common14" else "joints3d_smpl24"
-    with_verts = all(s.pose is not None and s.betas is not None for s in sequences)
-    post = protocol.make_post_filter() if protocol.post_filter != "none" else None
-    body = model.body
-    model.eval()
-    evaluated, occluded, coarse_fine, frames = [], {}, {}, {}
-    from tqdm import tqdm
-
-    for seq in tqdm(sequences, desc="evaluate", unit="seq", disable=None if progress else True):
-        gt = getattr(seq, key)
-        if gt is None:
-            raise ValueError(f"sequence {seq.dataset}/{seq.name}: no {key} labels to score")
-        name = f"{seq.dataset}/{seq.name}"
-        features = torch.from_numpy(np.ascontiguousarray(seq.features, dtype=np.float32))
-        with torch.no_grad():
-            stitched = predict_sequence(model, features, protocol.window, protocol.overlap,
-                                        protocol.seam, chunk_size,
-                                        extra=("vme_pose_6d",) if coarse else ())  # fmt: skip
-            out = sequence_outputs(body, stitched, post, with_vertices=with_verts)
-            gt_verts = None
-            if with_verts:
-                pose = torch.from_numpy(np.asarray(seq.pose, dtype=np.float32)).reshape(-1, 24, 3)
-                gt_verts = body(pose, torch.from_numpy(np.asarray(seq.betas, dtype=np.float32)))
-                gt_verts = gt_verts.vertices
-            if coarse and seq.joints3d is not None:
-                coarse_fine[name] = {"gt_joints": _scored_gt(seq, protocol),
-                                     "vme_joints": _coarse_joints(body, stitched, post).numpy(),
-                                     "mrr_joints": out["joints3d"].numpy()}  # fmt: skip
-        evaluated.append(EvalSequence(
-            name=name, pred_joints=out[key], gt_joints=np.asarray(gt),
-            pred_verts=out.get("vertices"), gt_verts=gt_verts, valid=np.asarray(seq.valid),
-        ))  # fmt: skip
-        frames[name] = seq.num_frames
-        if seq.occluded is not None:
-            occluded[name] = np.asarray(seq.occluded).any(axis=1)
-    result = evaluate(evaluated, protocol)
-    metrics = dict(result.metrics)
-    if occluded:
-        errors = [result.per_frame[name]["mpjpe"][mask] for name, mask in occluded.items()]
-        errors = np.concatenate(errors)
-        errors = errors[~np.isnan(errors)]
-        metrics["mpjpe_occluded"] = float(errors.mean()) if errors.size else float("nan")
-        metrics["n_occluded_frames"] = int(errors.size)
-    summary = {
-        "metrics": metrics,
-        "per_sequence": {k: dict(v) for k, v in result.per_sequence.items()},
-        "per_frame": {k: _per_frame(result.per_frame[k], n) for k, n in frames.items()},
-        "n_frames": result.n_frames,
-        "n_sequences": result.n_sequences,
-        "card": result.card,
-        "pve": "computed" if with_verts else "not computed: some sequences have no SMPL labels",
-    }
-    if coarse:
-        summary["coarse_fine"] = coarse_fine
-    return summary
 
 
 # ----------------------------------------------------------------------------------------------
@@ -638,33 +354,6 @@ def _check_training(training: Mapping[str, Any], seqlen: int, video_seqlen: int 
             seqlen,
             video_seqlen,
         )
-
-
-def _export(
-    module: VideoLitModule,
-    cfg: DictConfig,
-    vae_cfg: dict[str, Any] | None,
-    feature_dim: int,
-    path: Path,
-    selected: str,
-    val: dict[str, float],
-) -> None:
-    """Write the selected weights, what rebuilding them needs and their validation metrics
-    (``model.pt``, atomically)."""
-    model = module.model
-    payload = {
-        "format": _MODEL_FORMAT,
-        "model": _plain(cfg.model),
-        "vae": vae_cfg,
-        "body": _plain(cfg.body),
-        "feature_dim": int(feature_dim),
-        "selected": selected,
-        "val_metrics": {k: float(v) for k, v in val.items()},
-        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-    }
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(payload, tmp)
-    tmp.replace(path)
 
 
 def run_video_stage(
@@ -747,7 +436,8 @@ def run_video_stage(
     selected = f"checkpoints/{chosen.name} (epoch {state['epoch']})"
     val = evaluate_sequences(model, val_sequences, validation_protocol(seqlen),
                              training["eval_chunk_size"])  # fmt: skip
-    _export(module, cfg, vae_cfg, feature_dim, out_dir / MODEL_FILE, selected, val["metrics"])
+    save_video_model(out_dir / MODEL_FILE, model, model_cfg, vae_cfg, _plain(cfg.body),
+                     feature_dim, selected, val["metrics"])  # fmt: skip
     frames = module.batches_this_session * training["batch_size"] * seqlen * trainer.world_size
     metrics = {
         "model": model_cfg["name"],
@@ -764,159 +454,9 @@ def run_video_stage(
         "train_frames_per_s": frames / train_seconds if train_seconds > 0 else float("nan"),
         "optimized_metric": val["metrics"]["pa_mpjpe"],
     }
-    _write_text(out_dir / "metrics.json", json.dumps(metrics, indent=2))
+    with atomic_write(out_dir / "metrics.json", "w") as stream:
+        stream.write(json.dumps(metrics, indent=2))
     log.info("Video stage done: selected %s, validation MPJPE %.1f / PA-MPJPE %.1f / ACC-ERR "
              "%.2f", selected, val["metrics"]["mpjpe"], val["metrics"]["pa_mpjpe"],
              val["metrics"]["accel_error"])  # fmt: skip
     return metrics
-
-
-# ----------------------------------------------------------------------------------------------
-# The eval stage
-
-
-def load_video_model(path: str | Path, body: BodyModel) -> tuple[MEVA | VIBE, dict[str, Any]]:
-    """Rebuild a model exported by the video stage (``model.pt``); returns it and its metadata."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"video model {path} does not exist; run `python src/run.py stage=video` first"
-        )
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # any unpickling failure means a bad file
-        raise ValueError(f"video model {path}: not a readable model file ({err})") from err
-    if not isinstance(payload, dict) or payload.get("format") != _MODEL_FORMAT:
-        raise ValueError(f"video model {path}: not a {_MODEL_FORMAT} file (wrong or old format)")
-    vae = MotionVAE(**payload["vae"]) if payload["vae"] is not None else None
-    model = build_video_model(payload["model"], int(payload["feature_dim"]), body, vae)
-    model.load_state_dict(payload["state_dict"])
-    model.eval()
-    meta = {k: v for k, v in payload.items() if k != "state_dict"}
-    return model, meta
-
-
-def _max_window(model: MEVA | VIBE) -> int | None:
-    return model.vae.window if isinstance(model, MEVA) else None
-
-
-def _write_eval_arrays(out_dir: Path, results: Mapping[str, Mapping[str, Any]]) -> None:
-    """``per_frame.npz`` and, when the results have them, ``coarse_fine.npz`` (keys
-    ``<test set>/<dataset>/<sequence>/<array>``); a stale ``coarse_fine.npz`` is removed."""
-    _write_npz(out_dir / PER_FRAME_FILE, {
-        f"{test}/{name}/{curve}": values for test, r in results.items()
-        for name, curves in r["per_frame"].items() for curve, values in curves.items()
-    })  # fmt: skip
-    coarse = {f"{test}/{name}/{part}": joints for test, r in results.items()
-              for name, parts in r.get("coarse_fine", {}).items()
-              for part, joints in parts.items()}  # fmt: skip
-    if coarse:
-        _write_npz(out_dir / COARSE_FINE_FILE, coarse)
-    else:
-        (out_dir / COARSE_FINE_FILE).unlink(missing_ok=True)
-
-
-def _coarse_for(model: MEVA | VIBE) -> bool:
-    """Whether the eval stage writes ``coarse_fine.npz`` for ``model`` (MEVA only; logged)."""
-    if not isinstance(model, MEVA):
-        log.info("%s has no coarse VME motion: no %s", type(model).__name__, COARSE_FINE_FILE)
-        return False
-    if not model.use_mrr:
-        log.info("MEVA without MRR <model.use_mrr=false>: the output pose is the VME pose, so "
-                 "%s has vme_joints equal to mrr_joints", COARSE_FINE_FILE)  # fmt: skip
-    return True
-
-
-def run_eval_stage(
-    cfg: DictConfig, out_dir: str | Path, video_checkpoint: str | Path
-) -> dict[str, Any]:
-    """Evaluate ``video_checkpoint`` (a video artifact's ``model.pt``) on every test dataset of
-    ``cfg.video`` under the protocol ``cfg.eval``. Writes into ``out_dir``:
-
-    - ``metrics.json`` (returned): ``test`` (per test set its metrics), ``counts`` (per test set
-      ``n_frames``, the evaluated frames, and ``n_sequences``), ``protocol`` (the card),
-      ``val``, ``model``, ``selected``, ``optimized_metric`` (the validation PA-MPJPE);
-    - ``metrics.md`` (a table with the card) and ``per_sequence.json`` (per test set the
-      per-sequence metrics and the card with the counts);
-    - ``per_frame.npz``: for every test set and sequence ``<test set>/<dataset>/<sequence>/
-      accel_error`` (T−2,) and ``.../mpjpe`` (T,), float64, the protocol's units, NaN where a
-      term or frame was excluded (``EvalResult.per_frame``; the names are those of
-      ``per_sequence.json``);
-    - ``coarse_fine.npz``, MEVA only (VIBE has no coarse motion: not written, logged; for
-      ``+ablation=vme_only`` it is written and ``vme_joints`` equal ``mrr_joints``):
-      ``.../gt_joints``, ``.../vme_joints``, ``.../mrr_joints`` (T, 14, 3) float32 common-14
-      joints in metres, for every sequence with common-14 labels (see
-      :func:`evaluate_sequences`).
-    """
-    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    body = build_body_model(**_plain(cfg.body))
-    model, meta = load_video_model(video_checkpoint, body)
-    if meta["body"] != _plain(cfg.body):
-        raise ValueError(
-            f"video model {video_checkpoint} was trained with body {meta['body']}, but the eval "
-            f"config has body {_plain(cfg.body)}; evaluate with the training body"
-        )
-    protocol = Protocol.from_mapping(_plain(cfg.eval))
-    if protocol.window != model.seqlen:
-        log.warning("eval.window=%d differs from the window the model was trained on "
-                    "(model.seqlen=%d)", protocol.window, model.seqlen)  # fmt: skip
-    limit = _max_window(model)
-    if limit is not None and protocol.window > limit:
-        raise ValueError(
-            f"eval.window={protocol.window} is longer than the model's VAE window W={limit}; "
-            f"evaluate with eval.window ≤ {limit} (the default follows model.seqlen)"
-        )
-    test = video_split(cfg, "test")
-    feature_dims = {s.feature_dim for s in _sequences(test)}
-    if feature_dims != {int(meta["feature_dim"])}:
-        raise ValueError(
-            f"the test features are {sorted(feature_dims)}-d but the model was trained on "
-            f"{meta['feature_dim']}-d features; evaluate on the video data it was trained for"
-        )
-    chunk = int(meta["model"]["training"]["eval_chunk_size"])
-    coarse = _coarse_for(model)
-    results: dict[str, Any] = {}
-    for name, part in test.items():
-        if not part.sequences:
-            raise ValueError(f"test set {name!r} has no sequences")
-        started = time.perf_counter()
-        results[name] = evaluate_sequences(model, part.sequences, protocol, chunk, progress=True,
-                                           coarse=coarse)  # fmt: skip
-        results[name]["seconds"] = time.perf_counter() - started
-        m = results[name]["metrics"]
-        log.info("test %s: MPJPE %.1f, PA-MPJPE %.1f, ACC-ERR %.2f (%s)", name, m["mpjpe"],
-                 m["pa_mpjpe"], m["accel_error"], results[name]["card"])  # fmt: skip
-    counts = {k: {"n_frames": int(v["n_frames"]), "n_sequences": int(v["n_sequences"])}
-              for k, v in results.items()}  # fmt: skip
-    summary = {
-        "model": meta["model"]["name"],
-        "selected": meta["selected"],
-        "protocol": protocol.card(),
-        "test": {k: v["metrics"] for k, v in results.items()},
-        "counts": counts,
-        "val": meta["val_metrics"],
-        # A sweep optimises the validation PA-MPJPE of the evaluated model, never a test number.
-        "optimized_metric": meta["val_metrics"]["pa_mpjpe"],
-    }
-    _write_eval_arrays(out_dir, results)
-    _write_text(out_dir / "per_sequence.json", json.dumps(
-        {k: {"per_sequence": v["per_sequence"], "card": v["card"], "pve": v["pve"]}
-         for k, v in results.items()}, indent=1))  # fmt: skip
-    _write_text(out_dir / "metrics.md", format_eval_table(summary["test"], protocol.card()))
-    _write_text(out_dir / "metrics.json", json.dumps(summary, indent=2))
-    return summary
-
-
-def format_eval_table(test: Mapping[str, Mapping[str, float]], card: str) -> str:
-    """A Markdown table of the test metrics (one row per test set) with the protocol card."""
-    columns = [("mpjpe", "MPJPE"), ("pa_mpjpe", "PA-MPJPE"), ("accel_error", "ACC-ERR"),
-               ("pve", "PVE"), ("mpjpe_occluded", "MPJPE (occluded)")]  # fmt: skip
-    shown = [(k, t) for k, t in columns if any(k in m for m in test.values())]
-    lines = ["| test set | " + " | ".join(t for _, t in shown) + " |",
-             "|---|" + "---|" * len(shown)]  # fmt: skip
-    for name, m in test.items():
-        cells = [f"{m[k]:.1f}" if k in m else "—" for k, _ in shown]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + f"\n\n{card}\n"

@@ -315,12 +315,3 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
     log.info("VAE reconstruction on held-out motion (%s):\n%s", out_dir, table)
     metrics["optimized_metric"] = metrics["splits"][eval_cfg["splits"][-1]]["vae"]["mpjpe"]
     return metrics
-
-
-def run_configured_vae_stage(cfg: DictConfig) -> dict[str, Any]:
-    """The pipeline's entry: :func:`run_vae_stage` in ``runs_dir/vae/<key>``, resuming unless
-    ``force`` (the key hashes the motion, augment, vae, body and seed config)."""
-    from meva.store.keys import select, stage_key
-
-    key = stage_key("vae", select(cfg, ["motion", "augment", "vae", "body", "seed"]), {})
-    return run_vae_stage(cfg, Path(cfg.paths.runs_dir) / "vae" / key, resume=not cfg.force)

@@ -1,5 +1,5 @@
-"""Every ``conf/ablation/*.yaml`` composes with Hydra, builds its video model at tiny sizes, and
-changes exactly what it names (MEVA_REFERENCE §8)."""
+"""Every ``conf/ablation/*.yaml`` composes with Hydra, builds its video model at tiny sizes
+(``experiment=ci``), and changes exactly what it names (MEVA_REFERENCE §8)."""
 
 from __future__ import annotations
 
@@ -20,11 +20,6 @@ from meva.training.video_model import build_video_model
 CONF = Path(__file__).resolve().parents[1] / "conf"
 ABLATIONS = sorted(p.stem for p in (CONF / "ablation").glob("*.yaml"))
 FEATURES = 16
-TINY = [
-    "model.encoder.hidden_size=8", "model.regressor.hidden_dim=16", "vae.model.latent_dim=4",
-    "vae.model.encoder_hidden=8", "vae.model.decoder_hidden=8", "vae.model.mlp_hidden=[8]",
-    "vae.model.init_mlp_hidden=[8]",
-]  # fmt: skip
 
 # What each ablation may change (dotted leaf keys of the resolved config; `tags` aside), and,
 # for a model-group swap, the group's name.
@@ -45,7 +40,8 @@ EXPECTED: dict[str, set[str]] = {
 
 def _compose(*overrides: str):
     with initialize_config_dir(str(CONF), version_base="1.3"):
-        return compose("config", overrides=["paths.root_dir=/nonexistent", *TINY, *overrides])
+        overrides = ["experiment=ci", "paths.root_dir=/nonexistent", *overrides]
+        return compose("config", overrides=overrides)
 
 
 def _leaves(node: Any, prefix: str = "") -> dict[str, Any]:

@@ -39,20 +39,10 @@ pytestmark = [
 ]
 ROOT = Path(__file__).resolve().parents[2]
 CONF = ROOT / "conf"
-SPLITS = {"train": ("wild3d", "studio3d", "wild2d"), "val": ("wild", "studio"),
-          "test": ("wild", "studio")}  # fmt: skip
-TINY = [
-    "trainer=ci", "motion.subjects_per_split.train=3", "motion.subjects_per_split.val=1",
-    "motion.subjects_per_split.test=1", "motion.clips_per_subject=1", "motion.seconds=3",
-    "video.feature_dim=16", "video.backbone.hidden_dim=32",
-    *(f"video.splits.{split}.{name}.{key}={value}" for split, names in SPLITS.items()
-      for name in names for key, value in (("sequences", 2), ("frames", 40))),
-    "vae.model.window=12", "vae.model.latent_dim=4", "vae.model.encoder_hidden=8",
-    "vae.model.decoder_hidden=8", "vae.model.mlp_hidden=[8]", "vae.model.init_mlp_hidden=[8]",
-    "model.encoder.hidden_size=8", "model.regressor.hidden_dim=16",
-    "model.training.batch_size=4", "model.training.iters_per_epoch=3", "model.training.epochs=2",
-    "model.training.lr=1e-3", "model.training.eval_chunk_size=4",
-]  # fmt: skip
+EXPERIMENT = "ci"  # the tiny sizes (conf/experiment/ci.yaml)
+# The VAE standardises its poses, like the quickstart one (the no_pretrained_vae test checks that
+# the statistics come from the training data).
+OVERRIDES = ["trainer=ci", "vae.model.normalize=true"]
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +53,8 @@ def root(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _cfg(root: Path, *overrides: str):
     with initialize_config_dir(str(CONF), version_base="1.3"):
-        return compose("config", overrides=[*TINY, f"paths.root_dir={root}", *overrides])
+        return compose("config", overrides=[f"experiment={EXPERIMENT}", *OVERRIDES,
+                                        f"paths.root_dir={root}", *overrides])  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -247,7 +238,7 @@ def test_vme_only_writes_coarse_joints_equal_to_its_output(root, vae_checkpoint,
 def test_report_draws_both_figures_from_real_eval_artifacts(root, trained, tmp_path) -> None:
     """Each figure row's eval artifact is made by the eval stage under the key the report looks
     up (the row composed over the tiny config), then the report draws from it."""
-    composer = RowComposer(ROOT, "quickstart", [*TINY, f"paths.root_dir={root}"])
+    composer = RowComposer(ROOT, EXPERIMENT, [*OVERRIDES, f"paths.root_dir={root}"])
     for spec in load_figure_specs(ROOT / "ablations" / "figures.yaml"):
         runs = []
         for row in spec.rows:
@@ -363,7 +354,7 @@ def test_unknown_model_keys_fail_before_any_work(root, monkeypatch) -> None:
 
 def test_no_pretrained_vae_needs_no_artifact_and_normalises_from_the_data(root) -> None:
     cfg = _cfg(root, "+ablation=no_pretrained_vae", "model.training.epochs=1")
-    assert cfg.vae.model.normalize  # the quickstart VAE works on standardised poses
+    assert cfg.vae.model.normalize  # the VAE works on standardised poses (OVERRIDES)
     out = root / "runs" / "scratch"
     metrics = video_stage.run_video_stage(cfg, out, resume=False, vae_checkpoint=None)
     assert metrics["global_step"] == 3

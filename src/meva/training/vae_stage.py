@@ -247,6 +247,11 @@ def _build_module(vae: dict, train_windows: MotionWindows, init_from: str | None
     return module
 
 
+def _checkpoint_step(path: Path) -> int:
+    """The optimiser step a Lightning checkpoint was saved at (memory-mapped: weights unread)."""
+    return int(torch.load(path, map_location="cpu", weights_only=True, mmap=True)["global_step"])
+
+
 def _load_weights(module: VAELitModule, out_dir: Path) -> Path | None:
     """Load best.ckpt (else last.ckpt) into ``module``; returns the file used."""
     for name in ("best.ckpt", "last.ckpt"):
@@ -289,7 +294,7 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
     trainer = _trainer(cfg, out_dir, train_cfg)
     log.info("VAE <vae=%s> on %d training clips (%d frames), window %d, %s",
              vae["name"], len(train_clips), sum(c.num_frames for c in train_clips), window,
-             "resuming from last.ckpt" if ckpt_path else
+             f"resuming from last.ckpt (step {_checkpoint_step(last)})" if ckpt_path else
              f"starting from {init_from}" if init_from else "from scratch")  # fmt: skip
     data_seconds = time.perf_counter() - started
     with warnings.catch_warnings():

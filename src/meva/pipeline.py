@@ -161,8 +161,9 @@ def _stage_fn(cfg: DictConfig, plan: StagePlan, done: Mapping[str, Any]) -> Call
             vae_ckpt = vae.artifact.path / str(vae.metrics["checkpoint"])
         return lambda artifact, resume: run_video_stage(cfg, artifact.path, resume, vae_ckpt)
     from meva.training.eval_stage import run_eval_stage
+    from meva.training.video_model import MODEL_FILE
 
-    video_ckpt = done["video"].artifact.path / "model.pt"
+    video_ckpt = done["video"].artifact.path / MODEL_FILE
     return lambda artifact, resume: run_eval_stage(cfg, artifact.path, video_ckpt)
 
 

@@ -115,6 +115,9 @@ def test_mark_done_with_a_missing_file_marks_nothing(artifact):
 
 def test_last_checkpoint_prefers_last_ckpt_then_the_largest_step(artifact):
     assert artifact.last_checkpoint() is None
+    artifact.path.mkdir(parents=True, exist_ok=True)
+    (artifact.path / "last.ckpt").write_bytes(b"top")  # the vae stage's layout
+    assert artifact.last_checkpoint() == artifact.path / "last.ckpt"
     folder = artifact.checkpoint_dir
     folder.mkdir(parents=True)
     for name in ("step=2.ckpt", "step=10.ckpt", "epoch=0-step=7.ckpt", "step=99.json"):

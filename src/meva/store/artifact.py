@@ -263,9 +263,12 @@ class Artifact:
         return self.checkpoint_dir / f"step={step:08d}{CHECKPOINT_SUFFIX}"
 
     def last_checkpoint(self) -> Path | None:
-        """``checkpoints/last.ckpt`` if present, else the ``*step=N*.ckpt`` with the largest N."""
+        """``checkpoints/last.ckpt`` if present, else the ``*step=N*.ckpt`` with the largest N
+        in ``checkpoints/``, else a ``last.ckpt`` at the artifact's top level (the ``vae``
+        stage keeps ``last.ckpt``/``best.ckpt`` there, beside its metrics)."""
+        top = self.path / LAST_CHECKPOINT
         if not self.checkpoint_dir.is_dir():
-            return None
+            return top if top.is_file() else None
         last = self.checkpoint_dir / LAST_CHECKPOINT
         if last.is_file():
             return last
@@ -279,7 +282,9 @@ class Artifact:
                 and not is_temp_name(file.name)
             ):
                 steps.append((int(match.group(1)), file.name, file))
-        return max(steps)[2] if steps else None
+        if steps:
+            return max(steps)[2]
+        return top if top.is_file() else None
 
     def delete(self) -> None:
         """Remove the folder: renamed to a hidden ``.trash-<key>-<random>`` beside it first, so an

@@ -6,9 +6,13 @@ Both models are VAErecV2 at the paper's sizes (6.24 M parameters) and run the sa
 forward, the reference loss (summed squared error / B + 20 × root-6D + 0.1 × KLD), backward,
 gradient-norm clip 5 and an Adam step. The reference steps ``nn.GRUCell``s by hand for both
 encoder directions and the decoder (concatenating [x_prev, z] at every step, no precomputation),
-as MEVA's DLow-derived RNN does. Single steps alternate between the two so that load from
-other processes hits both alike; the script reports each one's windows/s (from its median step
-time) and the median of the per-pair speed-ups (ours / reference).
+as MEVA's DLow-derived RNN does, and uses torch's default Adam, as the original. Ours uses the
+optimiser our training uses (``VAELitModule.configure_optimizers``: the same Adam update with
+torch's fused kernel, ``meva.training.video_module.adam_optimizer``). Single steps alternate
+between the two so that load from other processes hits both alike; the script reports each
+one's windows/s (from its median step time) and the median of the per-pair speed-ups
+(ours / reference). The machine is shared, so the process's CPU time per step is reported too
+(with more than one thread it includes the threads' busy waiting).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from torch import nn  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from meva.models.vae import MotionVAE  # noqa: E402
+from meva.training.video_module import adam_optimizer  # noqa: E402
 
 log = logging.getLogger("bench_vae")
 
@@ -82,9 +87,11 @@ def _loss(recon: torch.Tensor, x: torch.Tensor, mu: torch.Tensor, lv: torch.Tens
     return sq.sum() / B + 20.0 * sq[..., :6].sum() / B + 0.1 * kld
 
 
-def _train_step(model: nn.Module, opt: torch.optim.Optimizer, x: torch.Tensor) -> float:
-    """One timed training step (forward, loss, backward, clip, Adam); returns seconds."""
-    start = time.perf_counter()
+def _train_step(
+    model: nn.Module, opt: torch.optim.Optimizer, x: torch.Tensor
+) -> tuple[float, float]:
+    """One timed training step (forward, loss, backward, clip, Adam); returns (wall, CPU) s."""
+    start, cpu = time.perf_counter(), time.process_time()
     out = model(x)
     recon, mu, lv = (out.recon, out.mu, out.logvar) if hasattr(out, "recon") else out
     loss = _loss(recon, x, mu, lv)
@@ -92,7 +99,7 @@ def _train_step(model: nn.Module, opt: torch.optim.Optimizer, x: torch.Tensor) -
     loss.backward()
     torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
     opt.step()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def main() -> None:
@@ -115,29 +122,34 @@ def main() -> None:
         "VAErecV2, %d parameters, batch %d, W = %d, %d torch threads",
         n_ours, args.batch, args.window, torch.get_num_threads(),
     )  # fmt: skip
-    opt_ours = torch.optim.Adam(ours.parameters(), lr=1e-4)
+    opt_ours = adam_optimizer(list(ours.parameters()), lr=1e-4, weight_decay=0.0)
     opt_ref = torch.optim.Adam(reference.parameters(), lr=1e-4)
     for _ in range(2):  # warm-up: allocations, Adam state
         _train_step(ours, opt_ours, x), _train_step(reference, opt_ref, x)
     # Alternate single steps so that load from other processes falls on both alike.
-    ref_times, our_times = [], []
+    ref_steps, our_steps = [], []
     for _ in tqdm(range(args.pairs), desc="step pairs"):
-        ref_times.append(_train_step(reference, opt_ref, x))
-        our_times.append(_train_step(ours, opt_ours, x))
+        ref_steps.append(_train_step(reference, opt_ref, x))
+        our_steps.append(_train_step(ours, opt_ours, x))
+    (ref_times, ref_cpu), (our_times, our_cpu) = (
+        zip(*s, strict=True) for s in (ref_steps, our_steps)
+    )
     ratios = [r / o for r, o in zip(ref_times, our_times, strict=True)]
     ref_wps = args.batch / statistics.median(ref_times)
     our_wps = args.batch / statistics.median(our_times)
-    log.info(
-        "reference: %.1f windows/s (median step %.3f s)", ref_wps, statistics.median(ref_times)
-    )
-    log.info(
-        "ours:      %.1f windows/s (median step %.3f s)", our_wps, statistics.median(our_times)
-    )
+    for name, wps, wall, cpu in (
+        ("reference", ref_wps, ref_times, ref_cpu), ("ours     ", our_wps, our_times, our_cpu)
+    ):  # fmt: skip
+        log.info(
+            "%s: %.1f windows/s (median step %.3f s, %.3f CPU-s)",
+            name, wps, statistics.median(wall), statistics.median(cpu),
+        )  # fmt: skip
     q = statistics.quantiles(ratios, n=4)
     log.info(
         "speed-up ours/reference: median of per-pair ratios %.2f (quartiles %.2f-%.2f), "
-        "ratio of median throughputs %.2f, %d pairs",
-        statistics.median(ratios), q[0], q[2], our_wps / ref_wps, len(ratios),
+        "ratio of median throughputs %.2f, of median CPU times %.2f, %d pairs",
+        statistics.median(ratios), q[0], q[2], our_wps / ref_wps,
+        statistics.median(ref_cpu) / statistics.median(our_cpu), len(ratios),
     )  # fmt: skip
 
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 from torch import nn
 
-from meva.models.vae import MotionVAE, _AutoregressiveDecode, _GRUScan
+from meva.models.vae import MotionVAE, _AutoregressiveDecode, _GRUInputScan, _GRUScan
 
 
 def _count(model: nn.Module) -> int:
@@ -94,6 +94,8 @@ def test_fused_functions_pass_gradcheck() -> None:
 
     gi, w_hh, b_hh = rnd(2, 5, 3, 12), rnd(2, 12, 4), rnd(2, 12)
     assert torch.autograd.gradcheck(_GRUScan.apply, (gi, w_hh, b_hh))
+    xs, w_ih, b_ih = rnd(2, 5, 3, 6), rnd(2, 12, 6), rnd(2, 12)  # projections inside
+    assert torch.autograd.gradcheck(_GRUInputScan.apply, (xs, w_ih, b_ih, w_hh, b_hh))
 
     B, P, H, K = 2, 3, 4, 5
     args = (rnd(B, P), rnd(B, 3 * H), rnd(B, H), rnd(3 * H, P), rnd(3 * H, H), rnd(3 * H),

@@ -28,17 +28,21 @@ Optional levers (all off in the paper recipe; see ``docs/vae.md`` for what each 
   zeros;
 - ``decoder_time_periods``: the decoder input also gets sin/cos(2π t / period) of the step t.
 
-Speed: the encoder's input projection is one matrix product for all frames and both
-directions; both recurrences run in custom autograd functions that precompute the z part of the
-decoder's input projection once per sequence, multiply by pre-transposed weights, and compute the
-weight gradients as one large matrix product over all T·B rows after the backward time loop
-(``tests/benchmarks/bench_vae.py`` measures the gain against the original's per-step style).
+Speed: both recurrences run in custom autograd functions. The encoder's input projection is one
+matrix product per direction over all frames, done inside its function; the z part of the
+decoder's input projection is computed once per sequence. Each step's gates live in one buffer
+that the input and hidden products (pre-transposed weights) accumulate into, biases added once
+before the loop; the gate maths then runs in place, and the backward uses fused kernels
+(tanh/sigmoid backward), one hidden-state product per step and preallocated per-step views.
+Every weight gradient is one large product over all T·B rows after the backward time loop
+(layout: the comment above ``_Cols``; ``tests/benchmarks/bench_vae.py`` measures the gain
+against the original's per-step style).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import torch
 from torch import nn
@@ -53,42 +57,69 @@ INITIAL_HIDDEN_MODES = ("zeros", "latent")
 
 # ----------------------------------------------------------------------------------------------
 # GRU gate maths shared by both recurrences (gate order r, u(=z), n, as torch.nn.GRU).
+#
+# A step's gates live in one (..., 4H) buffer with the columns [i_n | r | u | h_n]:
+# i_n = W_in x + b_in; r, u = W_i{r,u} x + W_h{r,u} h + b_i{r,u} + b_h{r,u} (the input and the
+# hidden product accumulate into the same columns, so both biases go in once, before the loop);
+# h_n = W_hn h + b_hn, kept apart because n = tanh(i_n + r ⊙ h_n). The input product adds into
+# columns [0, 3H) (its weight's rows rolled to the order n, r, u), the hidden product into
+# columns [H, 4H) (torch's own order r, u, n): no step copies a bias. The step then works in
+# place, leaving [n | r | u | h_n] (σ over r, u; n over i_n), which is all its backward needs.
+# The gradient buffers have the same layout (d/d(i_n), d/d(r, u) before σ, d/d(h_n)), so the
+# backward's hidden-state product and each weight gradient are one product over a contiguous
+# column range, with no concatenation.
 # ----------------------------------------------------------------------------------------------
-def _gru_gates(
-    gi: torch.Tensor, gh: torch.Tensor, h: torch.Tensor, ru: torch.Tensor, n: torch.Tensor,
-    h_new: torch.Tensor,
-) -> None:  # fmt: skip
-    """One GRU update into preallocated buffers: ru = σ(gi+gh)[r,u], n = tanh(gi_n + r·gh_n),
-    h_new = n + u·(h − n). ``gi``/``gh`` (..., 3H) include their biases."""
-    H = h.shape[-1]
-    torch.add(gi[..., : 2 * H], gh[..., : 2 * H], out=ru)
-    ru.sigmoid_()
-    torch.addcmul(gi[..., 2 * H :], ru[..., :H], gh[..., 2 * H :], out=n)
-    n.tanh_()
-    torch.lerp(n, h, ru[..., H:], out=h_new)
+_tanh_backward = torch.ops.aten.tanh_backward.grad_input  # g·(1 − y²), one kernel
+_sigmoid_backward = torch.ops.aten.sigmoid_backward.grad_input  # g·y·(1 − y), one kernel
 
 
-def _gru_gates_backward(
-    g: torch.Tensor, h: torch.Tensor, ru: torch.Tensor, n: torch.Tensor, ghn: torch.Tensor,
-    g_gi: torch.Tensor, g_ghn: torch.Tensor,
-) -> torch.Tensor:  # fmt: skip
-    """Backward of :func:`_gru_gates` for the gradient ``g`` wrt h_new.
+class _Cols(NamedTuple):
+    """Per-step views (tuples over time) of a gate or gradient buffer's column ranges."""
 
-    Writes d/d(gi) into ``g_gi`` (..., 3H) and d/d(gh_n) into ``g_ghn`` (..., H); d/d(gh_r,u)
-    equal d/d(gi_r,u). Returns the direct part of d/dh, g·u.
-    """
-    H = h.shape[-1]
-    r, u = ru[..., :H], ru[..., H:]
-    g_r, g_u, g_n = g_gi[..., :H], g_gi[..., H : 2 * H], g_gi[..., 2 * H :]
-    g_direct = g * u
-    torch.sub(g, g_direct, out=g_n)  # dL/dn = g·(1 − u)
-    g_n.mul_(1.0 - n * n)  # through tanh
-    torch.sub(h, n, out=g_u)
-    g_u.mul_(g).mul_(u * (1.0 - u))  # g·(h − n)·σ'
-    torch.mul(g_n, ghn, out=g_r)
-    g_r.mul_(r * (1.0 - r))
-    torch.mul(g_n, r, out=g_ghn)
-    return g_direct
+    x: tuple[torch.Tensor, ...]  # [0, 3H): where the input product goes
+    h: tuple[torch.Tensor, ...]  # [H, 4H): where the hidden product goes
+    n: tuple[torch.Tensor, ...]  # [0, H)
+    ru: tuple[torch.Tensor, ...]  # [H, 3H)
+    r: tuple[torch.Tensor, ...]  # [H, 2H)
+    u: tuple[torch.Tensor, ...]  # [2H, 3H)
+    hn: tuple[torch.Tensor, ...]  # [3H, 4H)
+
+
+def _cols(buf: torch.Tensor, dim: int) -> _Cols:
+    """:class:`_Cols` of ``buf`` (..., 4H), split along its time dimension ``dim`` (one call
+    per range, instead of indexing inside the loop)."""
+    H = buf.shape[-1] // 4
+    spans = ((0, 3), (1, 4), (0, 1), (1, 3), (1, 2), (2, 3), (3, 4))
+    return _Cols(*(buf[..., a * H : b * H].unbind(dim) for a, b in spans))
+
+
+def _gate_bias(gi: torch.Tensor, b_hh: torch.Tensor) -> torch.Tensor:
+    """The buffer's starting value (..., 4H) [i_n | r | u | h_n] from the input part ``gi``
+    (..., 3H) (b_ih, or the decoder's z projection) and b_hh (..., 3H), both in (r, u, n)."""
+    H = b_hh.shape[-1] // 3
+    hn = b_hh[..., 2 * H :].expand_as(gi[..., 2 * H :])
+    return torch.cat([gi[..., 2 * H :], gi[..., : 2 * H] + b_hh[..., : 2 * H], hn], dim=-1)
+
+
+def _gru_step(q: _Cols, t: int, h: torch.Tensor, h_new: torch.Tensor) -> None:
+    """Step t's GRU update, in place on its summed pre-activations: [r, u] = σ(·),
+    n = tanh(i_n + r ⊙ h_n) (over i_n), then h_new = n + u ⊙ (h − n)."""
+    q.ru[t].sigmoid_()
+    n = q.n[t].addcmul_(q.r[t], q.hn[t]).tanh_()
+    torch.lerp(n, h, q.u[t], out=h_new)
+
+
+def _gru_step_backward(g: torch.Tensor, h: torch.Tensor, q: _Cols, gq: _Cols, t: int) -> None:
+    """Backward of :func:`_gru_step` for the gradient ``g`` wrt h_new, into step t of the
+    gradient buffer ``gq``. The direct part of d/dh, g ⊙ u, is left to the caller (it joins
+    the hidden-state product)."""
+    n, u = q.n[t], q.u[t]
+    g_n = torch.addcmul(g, g, u, value=-1.0, out=gq.n[t])  # d/dn = g ⊙ (1 − u)
+    _tanh_backward(g_n, n, grad_input=g_n)  # d/d(i_n)
+    torch.mul(g_n, q.hn[t], out=gq.r[t])
+    torch.sub(h, n, out=gq.u[t]).mul_(g)
+    _sigmoid_backward(gq.ru[t], q.ru[t], grad_input=gq.ru[t])  # d/d(r, u before σ)
+    torch.mul(g_n, q.r[t], out=gq.hn[t])  # d/d(h_n)
 
 
 def _rows(x: torch.Tensor) -> torch.Tensor:
@@ -96,10 +127,44 @@ def _rows(x: torch.Tensor) -> torch.Tensor:
     return x.reshape(-1, x.shape[-1])
 
 
-class _GRUScan(torch.autograd.Function):
-    """D independent GRU recurrences over time from precomputed input projections.
+def _scan(q: torch.Tensor, w_hh: torch.Tensor) -> torch.Tensor:
+    """D independent GRU recurrences (h_0 = 0) over the gate buffer q (D, T, B, 4H), whose
+    input part is filled in; completes q in place. Returns the hidden states (D, T + 1, B, H),
+    h_0 first."""
+    D, T, B, _ = q.shape
+    hs = q.new_empty(D, T + 1, B, w_hh.shape[-1])
+    hs[:, 0].zero_()
+    w_hh_t = w_hh.transpose(1, 2).contiguous()
+    h, qc = hs.unbind(1), _cols(q, 1)
+    for t in range(T):
+        qc.h[t].baddbmm_(h[t], w_hh_t)
+        _gru_step(qc, t, h[t], h[t + 1])
+    return hs
 
-    gi (D, T, B, 3H) = W_ih x + b_ih per direction; w_hh (D, 3H, H); b_hh (D, 3H); h_0 = 0.
+
+def _scan_backward(
+    g_out: torch.Tensor, hs: torch.Tensor, q: torch.Tensor, w_hh: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Backward of :func:`_scan` for the gradient g_out (D, T, B, H) wrt hs[:, 1:]. Returns the
+    gradient buffer (D, T, B, 4H), d_w_hh (D, 3H, H) and d_b_hh (D, 3H)."""
+    D, T, B, _ = q.shape
+    H = w_hh.shape[-1]
+    g_buf = q.new_empty(D, T, B, 4 * H)
+    g_step, h, qc, gc = g_out.unbind(1), hs.unbind(1), _cols(q, 1), _cols(g_buf, 1)
+    g = g_step[T - 1]
+    for t in range(T - 1, -1, -1):
+        _gru_step_backward(g, h[t], qc, gc, t)
+        if t:  # h_0 = 0 is a constant: no gradient past the first step
+            g = torch.addcmul(g_step[t - 1], g, qc.u[t]).baddbmm_(gc.h[t], w_hh)
+    g_rows = g_buf.view(D, T * B, 4 * H)
+    d_w_hh = torch.bmm(g_rows[..., H:].transpose(1, 2), hs[:, :-1].reshape(D, T * B, H))
+    return g_buf, d_w_hh, g_rows[..., H:].sum(1)
+
+
+class _GRUScan(torch.autograd.Function):
+    """D independent GRU recurrences over time from precomputed input projections (h_0 = 0).
+
+    gi (D, T, B, 3H) = W_ih x + b_ih per direction; w_hh (D, 3H, H); b_hh (D, 3H).
     Returns all hidden states (D, T, B, H).
     """
 
@@ -107,45 +172,58 @@ class _GRUScan(torch.autograd.Function):
     def forward(
         ctx: FunctionCtx, gi: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor
     ) -> torch.Tensor:
-        D, T, B, _ = gi.shape
-        H = w_hh.shape[-1]
-        hs = gi.new_empty(T + 1, D, B, H)
-        hs[0].zero_()
-        gh_all = gi.new_empty(T, D, B, 3 * H)
-        ru_all = gi.new_empty(T, D, B, 2 * H)
-        n_all = gi.new_empty(T, D, B, H)
-        w_hh_t = w_hh.transpose(1, 2).contiguous()
-        bias = b_hh.unsqueeze(1)
-        gi_t = gi.transpose(0, 1)  # (T, D, B, 3H)
-        for t in range(T):
-            torch.baddbmm(bias, hs[t], w_hh_t, out=gh_all[t])
-            _gru_gates(gi_t[t], gh_all[t], hs[t], ru_all[t], n_all[t], hs[t + 1])
-        ctx.save_for_backward(hs, gh_all, ru_all, n_all, w_hh)
-        return hs[1:].transpose(0, 1)
+        q = _gate_bias(gi, b_hh[:, None, None])  # (D, T, B, 4H)
+        hs = _scan(q, w_hh)
+        ctx.save_for_backward(hs, q, w_hh)
+        return hs[:, 1:]
 
     @staticmethod
     @once_differentiable
     def backward(ctx: FunctionCtx, g_out: torch.Tensor):
-        hs, gh_all, ru_all, n_all, w_hh = ctx.saved_tensors
-        T, D, B, H = n_all.shape
-        g_out = g_out.transpose(0, 1)  # (T, D, B, H)
-        g_gi = g_out.new_empty(T, D, B, 3 * H)
-        g_ghn = g_out.new_empty(T, D, B, H)
-        w_ru, w_n = w_hh[:, : 2 * H].contiguous(), w_hh[:, 2 * H :].contiguous()
-        carry = torch.zeros_like(g_out[0])
-        for t in range(T - 1, -1, -1):
-            g = g_out[t] + carry
-            direct = _gru_gates_backward(
-                g, hs[t], ru_all[t], n_all[t], gh_all[t, ..., 2 * H :], g_gi[t], g_ghn[t]
-            )
-            carry = torch.baddbmm(direct, g_gi[t, ..., : 2 * H], w_ru)
-            carry.baddbmm_(g_ghn[t], w_n)
-        g_gh = torch.cat([g_gi[..., : 2 * H], g_ghn], dim=-1)  # (T, D, B, 3H)
-        g_gh_d = g_gh.transpose(0, 1).reshape(D, T * B, 3 * H)
-        h_prev = hs[:-1].transpose(0, 1).reshape(D, T * B, H)
-        d_w_hh = torch.bmm(g_gh_d.transpose(1, 2), h_prev)
-        d_b_hh = g_gh_d.sum(dim=1)
-        return g_gi.transpose(0, 1), d_w_hh, d_b_hh
+        hs, q, w_hh = ctx.saved_tensors
+        H = w_hh.shape[-1]
+        g_buf, d_w_hh, d_b_hh = _scan_backward(g_out, hs, q, w_hh)
+        return g_buf[..., : 3 * H].roll(-H, -1), d_w_hh, d_b_hh
+
+
+class _GRUInputScan(torch.autograd.Function):
+    """:class:`_GRUScan` with the input projections inside (no (D, T, B, 3H) tensor crosses
+    autograd, and the input-weight gradient is one product per direction).
+
+    xs (D, T, B, P): each direction's inputs in its own processing order (a reverse direction
+    gets the time-flipped window); w_ih (D, 3H, P), b_ih (D, 3H), w_hh (D, 3H, H), b_hh (D, 3H)
+    as torch.nn.GRU's per direction. Returns the hidden states (D, T, B, H) in processing order.
+    """
+
+    @staticmethod
+    def forward(
+        ctx: FunctionCtx, xs: torch.Tensor, w_ih: torch.Tensor, b_ih: torch.Tensor,
+        w_hh: torch.Tensor, b_hh: torch.Tensor,
+    ) -> torch.Tensor:  # fmt: skip
+        D, T, B, P = xs.shape
+        H = w_hh.shape[-1]
+        q = xs.new_empty(D, T, B, 4 * H)
+        q.copy_(_gate_bias(b_ih, b_hh)[:, None, None])
+        w_ih_p = w_ih.roll(H, 1)
+        for d in range(D):  # every frame's input product at once
+            q[d].view(T * B, 4 * H)[:, : 3 * H].addmm_(xs[d].reshape(T * B, P), w_ih_p[d].t())
+        hs = _scan(q, w_hh)
+        ctx.save_for_backward(xs, hs, q, w_ih, w_hh)
+        return hs[:, 1:]
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx: FunctionCtx, g_out: torch.Tensor):
+        xs, hs, q, w_ih, w_hh = ctx.saved_tensors
+        D, T, B, P = xs.shape
+        H = w_hh.shape[-1]
+        g_buf, d_w_hh, d_b_hh = _scan_backward(g_out, hs, q, w_hh)
+        g_in = g_buf.view(D, T * B, 4 * H)[..., : 3 * H]  # d/d(input projections), (n, r, u)
+        d_w_ih = torch.bmm(g_in.transpose(1, 2), xs.reshape(D, T * B, P)).roll(-H, 1)
+        d_xs = None
+        if ctx.needs_input_grad[0]:
+            d_xs = torch.bmm(g_in, w_ih.roll(H, 1)).view(D, T, B, P)
+        return d_xs, d_w_ih, g_in.sum(1).roll(-H, 1), d_w_hh, d_b_hh
 
 
 class _AutoregressiveDecode(torch.autograd.Function):
@@ -168,30 +246,29 @@ class _AutoregressiveDecode(torch.autograd.Function):
         B, P = x0.shape
         H = w_hh.shape[1]
         weights, biases = mlp[0::2], mlp[1::2]
+        q = x0.new_empty(steps, B, 4 * H)
+        q.copy_(_gate_bias(z_proj, b_hh))  # broadcast over time for a (B, 3H) z_proj
         hs = x0.new_empty(steps + 1, B, H)
         hs[0] = h0
-        gh_all = x0.new_empty(steps, B, 3 * H)
-        ru_all = x0.new_empty(steps, B, 2 * H)
-        n_all = x0.new_empty(steps, B, H)
         acts = [x0.new_empty(steps, B, w.shape[0]) for w in weights]
         ys = x0.new_empty(steps, B, P)
-        gi = x0.new_empty(B, 3 * H)
-        w_x_t, w_hh_t, out_w_t = (w.t().contiguous() for w in (w_x, w_hh, out_w))
+        for buf, b in zip((*acts, ys), (*biases, out_b), strict=True):
+            buf.copy_(b)  # every step's bias at once: the products below accumulate in place
+        w_x_t = w_x.roll(H, 0).t().contiguous()
+        w_hh_t, out_w_t = (w.t().contiguous() for w in (w_hh, out_w))
         weights_t = [w.t().contiguous() for w in weights]
+        h, y, qc = hs.unbind(0), ys.unbind(0), _cols(q, 0)
+        act = [a.unbind(0) for a in acts]
         x = x0
         for t in range(steps):
-            torch.addmm(z_proj if z_proj.dim() == 2 else z_proj[t], x, w_x_t, out=gi)
-            torch.addmm(b_hh, hs[t], w_hh_t, out=gh_all[t])
-            _gru_gates(gi, gh_all[t], hs[t], ru_all[t], n_all[t], hs[t + 1])
-            a = hs[t + 1]
-            for k, (w_t, b) in enumerate(zip(weights_t, biases, strict=True)):
-                torch.addmm(b, a, w_t, out=acts[k][t])
-                a = acts[k][t].tanh_()
-            torch.addmm(out_b, a, out_w_t, out=ys[t])
-            if delta:
-                ys[t].add_(x)
-            x = ys[t]
-        ctx.save_for_backward(x0, ys, hs, gh_all, ru_all, n_all, w_x, w_hh, out_w, *weights, *acts)
+            qc.x[t].addmm_(x, w_x_t)
+            qc.h[t].addmm_(h[t], w_hh_t)
+            _gru_step(qc, t, h[t], h[t + 1])
+            a = h[t + 1]
+            for k, w_t in enumerate(weights_t):
+                a = act[k][t].addmm_(a, w_t).tanh_()
+            x = y[t].addmm_(a, out_w_t).add_(x) if delta else y[t].addmm_(a, out_w_t)
+        ctx.save_for_backward(x0, ys, hs, q, w_x, w_hh, out_w, *weights, *acts)
         ctx.delta = delta
         ctx.per_step_input = z_proj.dim() == 3
         ctx.num_layers = len(weights)
@@ -200,48 +277,49 @@ class _AutoregressiveDecode(torch.autograd.Function):
     @staticmethod
     @once_differentiable
     def backward(ctx: FunctionCtx, g_ys: torch.Tensor):
-        x0, ys, hs, gh_all, ru_all, n_all, w_x, w_hh, out_w, *rest = ctx.saved_tensors
+        x0, ys, hs, q, w_x, w_hh, out_w, *rest = ctx.saved_tensors
         L = ctx.num_layers
         weights, acts = rest[:L], rest[L:]
         T, B, _ = ys.shape
         H = w_hh.shape[1]
-        w_x = w_x.contiguous()
-        w_ru, w_n = w_hh[: 2 * H], w_hh[2 * H :]
-        g_y_all = torch.empty_like(ys)
+        w_x_p = w_x.roll(H, 0)  # rows (n, r, u), as the buffer's columns [0, 3H)
+        g_buf = ys.new_empty(T, B, 4 * H)
+        g_y_all = torch.empty_like(ys)  # the total gradient wrt each output pose
         g_pre = [torch.empty_like(a) for a in acts]
-        g_gi = ys.new_empty(T, B, 3 * H)
-        g_ghn = ys.new_empty(T, B, H)
-        g_x = torch.zeros_like(x0)
-        carry = ys.new_zeros(B, H)
+        h, g_y, g_in_y = hs.unbind(0), g_y_all.unbind(0), g_ys.unbind(0)
+        qc, gc = _cols(q, 0), _cols(g_buf, 0)
+        act, pre = [a.unbind(0) for a in acts], [p.unbind(0) for p in g_pre]
+        g_y[T - 1].copy_(g_in_y[T - 1])
+        carry = None  # d/dh_t from step t + 1 except through the MLP; becomes d/dh_t in place
         for t in range(T - 1, -1, -1):
-            g_y = torch.add(g_ys[t], g_x, out=g_y_all[t])
-            g = g_y @ out_w
+            g, w = g_y[t], out_w
             for k in range(L - 1, -1, -1):
-                a = acts[k][t]
-                torch.mul(g, 1.0 - a * a, out=g_pre[k][t])
-                g = g_pre[k][t] @ weights[k]
-            g.add_(carry)
-            direct = _gru_gates_backward(
-                g, hs[t], ru_all[t], n_all[t], gh_all[t, :, 2 * H :], g_gi[t], g_ghn[t]
-            )
-            carry = torch.addmm(direct, g_gi[t, :, : 2 * H], w_ru)
-            carry.addmm_(g_ghn[t], w_n)
-            g_x = g_gi[t] @ w_x
-            if ctx.delta:
-                g_x.add_(g_y)
+                g = _tanh_backward(torch.mm(g, w, out=pre[k][t]), act[k][t], grad_input=pre[k][t])
+                w = weights[k]
+            g = torch.mm(g, w) if carry is None else carry.addmm_(g, w)
+            _gru_step_backward(g, h[t], qc, gc, t)
+            carry = g.mul_(qc.u[t]).addmm_(gc.h[t], w_hh)
+            if t and ctx.delta:
+                torch.add(g_in_y[t - 1], g_y[t], out=g_y[t - 1]).addmm_(gc.x[t], w_x_p)
+            elif t:
+                torch.addmm(g_in_y[t - 1], gc.x[t], w_x_p, out=g_y[t - 1])
+        g_x0 = torch.mm(gc.x[0], w_x_p)
+        if ctx.delta:
+            g_x0.add_(g_y[0])
         layer_inputs = [hs[1:], *acts]
         d_out_w = _rows(g_y_all).t() @ _rows(layer_inputs[-1])
         d_out_b = _rows(g_y_all).sum(0)
         d_mlp: list[torch.Tensor] = []
         for k in range(L):
             d_mlp += [_rows(g_pre[k]).t() @ _rows(layer_inputs[k]), _rows(g_pre[k]).sum(0)]
-        g_gh = torch.cat([g_gi[..., : 2 * H], g_ghn], dim=-1)
-        d_w_hh = _rows(g_gh).t() @ _rows(hs[:-1])
-        d_b_hh = _rows(g_gh).sum(0)
+        g_rows = g_buf.view(T * B, 4 * H)
+        d_w_hh = g_rows[:, H:].t() @ _rows(hs[:-1])
         x_prev = torch.cat([x0.unsqueeze(0), ys[:-1]], dim=0)
-        d_w_x = _rows(g_gi).t() @ _rows(x_prev)
-        d_z_proj = g_gi if ctx.per_step_input else g_gi.sum(0)
-        return g_x, d_z_proj, carry, d_w_x, d_w_hh, d_b_hh, d_out_w, d_out_b, None, None, *d_mlp
+        d_w_x = (g_rows[:, : 3 * H].t() @ _rows(x_prev)).roll(-H, 0)
+        sums = g_buf.sum(0)  # (B, 4H)
+        d_z_proj = (g_buf[..., : 3 * H] if ctx.per_step_input else sums[:, : 3 * H]).roll(-H, -1)
+        return (g_x0, d_z_proj, carry, d_w_x, d_w_hh, sums[:, H:].sum(0), d_out_w, d_out_b,
+                None, None, *d_mlp)  # fmt: skip
 
 
 # ----------------------------------------------------------------------------------------------
@@ -397,15 +475,14 @@ class MotionVAE(nn.Module):
         self._check_window(x, "x")
         xm = self.to_model_space(x).transpose(0, 1)  # (T, B, P)
         rnn = self.encoder_rnn
-        H = rnn.hidden_size
-        w_ih = torch.cat([rnn.weight_ih_l0, rnn.weight_ih_l0_reverse], dim=0)
-        b_ih = torch.cat([rnn.bias_ih_l0, rnn.bias_ih_l0_reverse], dim=0)
-        gi = torch.nn.functional.linear(xm, w_ih, b_ih)  # (T, B, 6H): all frames, both directions
-        gi = torch.stack([gi[..., : 3 * H], gi[..., 3 * H :].flip(0)], dim=0)
-        w_hh = torch.stack([rnn.weight_hh_l0, rnn.weight_hh_l0_reverse], dim=0)
-        b_hh = torch.stack([rnn.bias_hh_l0, rnn.bias_hh_l0_reverse], dim=0)
-        hs = _GRUScan.apply(gi, w_hh, b_hh)  # (2, T, B, H); direction 1 in reversed time
-        pooled = torch.cat([hs[0].mean(0), hs[1].mean(0)], dim=-1)  # time order is irrelevant
+        params = [
+            torch.stack([getattr(rnn, f"{name}_l0"), getattr(rnn, f"{name}_l0_reverse")])
+            for name in ("weight_ih", "bias_ih", "weight_hh", "bias_hh")
+        ]
+        xs = torch.stack([xm, xm.flip(0)])  # each direction's frames in its processing order
+        hs = _GRUInputScan.apply(xs, *params)  # (2, T, B, H); direction 1 in reversed time
+        # The time mean, [forward | backward] per window (time order is irrelevant to a mean).
+        pooled = hs.mean(1).transpose(0, 1).reshape(x.shape[0], -1)
         h = self.encoder_mlp(pooled)
         return self.mu_head(h), self.logvar_head(h)
 

@@ -35,6 +35,7 @@ import lightning
 import torch
 
 from meva.models.vae import MotionVAE, VAEOutput
+from meva.training.video_module import adam_optimizer
 
 log = logging.getLogger(__name__)
 
@@ -272,7 +273,9 @@ class VAELitModule(lightning.LightningModule):
                       batch_size=x.shape[0], prog_bar=False)  # fmt: skip
 
     def configure_optimizers(self) -> dict:
-        opt = torch.optim.Adam(self.parameters(), lr=self.hyper.lr)
+        """Adam (torch's fused kernel where it exists: the same update, one pass per tensor;
+        ``tests/benchmarks/bench_vae.py`` times the step with it) and the LR schedule."""
+        opt = adam_optimizer(list(self.parameters()), lr=self.hyper.lr, weight_decay=0.0)
         sched = torch.optim.lr_scheduler.LambdaLR(opt, self.lr_factor)
         interval = self.hyper.schedule.interval
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": interval}}

@@ -88,8 +88,15 @@ def _normalization(
 
 
 def _sample_windows(dataset: MotionWindows, count: int) -> torch.Tensor:
-    count = min(count, len(dataset))
-    return torch.stack([dataset[i]["rot6d"] for i in range(count)])
+    """The first ``count`` training windows of epoch 0, whichever epoch training ended on (so
+    the PCA reference depends on the data, not on the VAE's training budget)."""
+    epoch = dataset.epoch
+    dataset.set_epoch(0)
+    try:
+        count = min(count, len(dataset))
+        return torch.stack([dataset[i]["rot6d"] for i in range(count)])
+    finally:
+        dataset.set_epoch(epoch)
 
 
 _SYNC_DIST_WARNING = r"It is recommended to use `self.log\(.*sync_dist=True"

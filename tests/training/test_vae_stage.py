@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from meva.motion.clip import MotionClip
 from meva.training import vae_stage
@@ -131,3 +132,85 @@ def test_init_from_starts_from_a_checkpoint_of_the_same_architecture(tmp_path: P
     wrong = _cfg(tmp_path, "vae.model.latent_dim=5", f"vae.train.init_from={base / 'last.ckpt'}")
     with pytest.raises(ValueError, match="latent_dim: 4 in the checkpoint, 5 in the config"):
         vae_stage.run_vae_stage(wrong, tmp_path / "wrong", resume=False)
+
+
+def test_pca_reference_does_not_depend_on_the_training_budget(tmp_path: Path, corpus) -> None:
+    # The PCA is fitted on epoch 0's training windows however long the VAE trained; it used to
+    # take the last epoch's, so the same data gave a different reference at another budget.
+    short = vae_stage.run_vae_stage(_cfg(tmp_path, "vae.train.max_epochs=1"), tmp_path / "a",
+                                    resume=False)  # fmt: skip
+    long = vae_stage.run_vae_stage(_cfg(tmp_path, "vae.train.max_epochs=3"), tmp_path / "b",
+                                   resume=False)  # fmt: skip
+    assert long["global_step"] == 3 * short["global_step"]
+    for split in ("val", "test"):
+        assert short["splits"][split]["pca"] == long["splits"][split]["pca"], split
+        assert short["splits"][split]["vae"] != long["splits"][split]["vae"], split  # trained on
+
+
+def test_held_out_split_without_a_window_long_clip_fails_early(tmp_path: Path, corpus) -> None:
+    corpus["test"][:] = [_clip(11, 20), _clip(7, 21)]
+    expected = (r"split test: no clip is as long as the VAE window vae\.model\.window = 12 "
+                r"frames \(the longest of 2 clips has 11\)")  # fmt: skip
+    with pytest.raises(ValueError, match=expected):
+        vae_stage.run_vae_stage(_cfg(tmp_path), tmp_path / "run", resume=False)
+    assert not (tmp_path / "run" / "last.ckpt").exists()
+
+
+def _not_a_vae_checkpoint(tmp_path: Path) -> dict[str, Path]:
+    junk = tmp_path / "junk.ckpt"
+    junk.write_bytes(b"not a checkpoint")
+    plain = tmp_path / "plain.pt"  # weights without the VAE's hyper-parameters (a video model)
+    torch.save({"state_dict": {"w": torch.zeros(2)}, "format": "other"}, plain)
+    return {"not a readable checkpoint": junk, "no VAE hyper-parameters": plain,
+            "no checkpoint file": tmp_path / "missing.ckpt"}  # fmt: skip
+
+
+def test_init_from_a_file_that_is_no_vae_checkpoint_fails_before_any_data(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(vae_stage, "load_corpus", lambda *a: pytest.fail("read data first"))
+    for message, path in _not_a_vae_checkpoint(tmp_path).items():
+        cfg = _cfg(tmp_path, f"vae.train.init_from={path}")
+        with pytest.raises((ValueError, FileNotFoundError), match=message):
+            vae_stage.run_vae_stage(cfg, tmp_path / "run", resume=False)
+    assert not (tmp_path / "run" / "last.ckpt").exists()
+
+
+def test_video_loader_refuses_a_vae_of_the_other_variant_and_non_vae_files(
+    tmp_path: Path, corpus
+) -> None:
+    from meva.training.video_stage import load_pretrained_vae
+
+    out = tmp_path / "v2"
+    vae_stage.run_vae_stage(_cfg(tmp_path, "vae.train.max_epochs=1"), out, resume=False)
+    v1 = _cfg(tmp_path, "vae=vae_v1", *TINY)  # VAErec: the decoder is given the first frame
+    with pytest.raises(ValueError, match="another VAE architecture: initial_frame: 'predicted' in "
+                       "the checkpoint, 'given' in the config"):  # fmt: skip
+        load_pretrained_vae(out / "best.ckpt", v1.vae.model)
+    vae, built = load_pretrained_vae(out / "best.ckpt", _cfg(tmp_path).vae.model)
+    assert vae.initial_frame == "predicted" and built["latent_dim"] == 4
+    for message, path in _not_a_vae_checkpoint(tmp_path).items():
+        if message == "no checkpoint file":
+            message = "does not exist"  # the video stage says which stage to run instead
+        with pytest.raises((ValueError, FileNotFoundError), match=message):
+            load_pretrained_vae(path, v1.vae.model)
+
+
+def test_w90_preset_is_quickstart_with_the_paper_window_and_a_curriculum() -> None:
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        w90 = compose("config", overrides=["experiment=vae_w90"])
+        quick = compose("config", overrides=["experiment=quickstart"])
+    assert w90.vae.model.window == w90.model.seqlen == w90.eval.window == 90
+    assert w90.vae.train.max_steps == w90.vae.schedule.total == 3000
+    for group in ("model", "loss", "optim"):  # every size and lever of the quickstart VAE
+        expected = {**quick.vae[group], **({"window": 90} if group == "model" else {})}
+        assert dict(w90.vae[group]) == expected, group
+    from meva.training.vae_module import VAELitModule
+
+    vae = OmegaConf.to_container(w90.vae, resolve=True)
+    curriculum = vae["train"]["window_curriculum"]
+    module = VAELitModule(model=vae["model"], lr=vae["optim"]["lr"], schedule=vae["schedule"],
+                          loss=vae["loss"], window_curriculum=curriculum)  # fmt: skip
+    assert [module.current_window(s, 90) for s in (0, 1999, 2000, 2999)] == [30, 30, 90, 90]
+    assert module.lr_factor(1999) == 1.0 and module.lr_factor(2000) == pytest.approx(0.33)
+    assert module.lr_factor(2999) == pytest.approx(0.33 * (1 - 499 / 501))

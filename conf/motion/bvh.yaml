@@ -14,12 +14,17 @@ fps: 30
 # Leading frames to drop; null = detect the calibration T-pose and its blend-out.
 skip_frames: null
 # Train/val/test by CMU subject (the number before the underscore): explicit lists, or
-# by: hash (sha256 of "salt:subject" against val_fraction / test_fraction).
+# by: hash (sha256 of "salt:subject" against val_fraction / test_fraction). The default holds
+# out four subjects of the shared folder's train/ clips, all in its Daz convention: val 8, 13
+# (walks, jumps; 15 windows of 30 frames), test 2, 7 (walks, a run, a jump; 14 windows). The two
+# dev/ clips (subjects 12, 16) are the only ones in other conventions and retarget with offsets
+# (collars, neck) no Daz clip has, so as held-out sets they measured the retargeting, not the
+# motion (and gave 4 and 10 windows); they train with the rest. docs/vae.md, "Experiments".
 split:
   by: subjects
   train: null  # null = every subject not in val or test
-  val: [12]
-  test: [16]
+  val: [8, 13]
+  test: [2, 7]
   val_fraction: 0.15
   test_fraction: 0.15
   salt: meva

@@ -454,9 +454,10 @@ def test_corpus_splits_by_subject(cmu_cache: Path) -> None:
     cfg.root = str(CMU)
     train = load_corpus(cfg, "train", cmu_cache)
     val, test = load_corpus(cfg, "val", cmu_cache), load_corpus(cfg, "test", cmu_cache)
-    assert len(train) == 21 and [c.name for c in val] == ["12_01_mb"]
-    assert [c.name for c in test] == ["16_01"]
-    assert {c.subject for c in train} == {"2", "3", "5", "6", "7", "8", "9", "10", "13", "60", "61"}
+    assert len(train) == 11 and [c.name for c in val] == ["08_01", "08_07", "08_11", "13_11",
+                                                          "13_39", "13_42"]  # fmt: skip
+    assert [c.name for c in test] == ["02_01", "02_03", "02_04", "07_01", "07_04", "07_12"]
+    assert {c.subject for c in train} == {"3", "5", "6", "9", "10", "12", "16", "60", "61"}
     assert all(c.fps == 30.0 for c in train + val + test)
     rule = SubjectSplit(by="hash", val_fraction=0.3, test_fraction=0.3)
     subjects = [str(s) for s in range(200)]

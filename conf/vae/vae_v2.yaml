@@ -40,10 +40,10 @@ train:
   # [[from_step, window], ...]: train on random crops of that length from that step on
   # (a lever; [] = always full windows).
   window_curriculum: []
-  normalize_min_std: 0.05
+  normalize_min_std: 0.05  # floor of the per-dimension std when model.normalize is on
   # A VAE checkpoint (same architecture; window may differ) to start from, e.g. to fine-tune a
   # VAE pretrained on another corpus; its normalisation statistics are kept. null = scratch.
-  init_from: null  # floor of the per-dimension std when model.normalize is on
+  init_from: null
   num_workers: 0
   val_windows: 512  # validation windows (val split, random root) for val/* and best.ckpt
   check_val_every_n_epoch: 10

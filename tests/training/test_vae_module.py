@@ -88,8 +88,11 @@ def test_window_curriculum_crops_contiguous_subwindows() -> None:
     for i in range(2):
         start = int(crop[i, 0, 0].item() - x[i, 0, 0].item()) // 12
         torch.testing.assert_close(crop[i], x[i, start : start + 3])
+    with pytest.raises(ValueError, match=r"window 9 is longer than the training windows "
+                                         r"\(vae.model.window = 6"):  # fmt: skip
+        _module(window_curriculum=[[0, 3], [4, 9]])  # refused when built, before any training
     with pytest.raises(ValueError, match="longer than the training windows"):
-        _module(window_curriculum=[[0, 9]]).current_window(0, 6)
+        _module(window_curriculum=[[0, 3]]).current_window(0, 2)
     with pytest.raises(ValueError, match="from_step must increase"):
         _module(window_curriculum=[[5, 3], [5, 6]])
     with pytest.raises(ValueError, match="lr_scale > 0"):

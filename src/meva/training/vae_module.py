@@ -39,7 +39,8 @@ from meva.training.video_module import adam_optimizer
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CurriculumStage", "LossWeights", "Schedule", "VAELitModule", "kl_divergence"]
+__all__ = ["CurriculumStage", "LossWeights", "Schedule", "VAELitModule", "kl_divergence",
+           "parse_curriculum"]  # fmt: skip
 
 ARCH_KEYS = ("pose_dim", "latent_dim", "encoder_hidden", "decoder_hidden", "mlp_hidden",
              "init_mlp_hidden", "initial_frame", "delta_decoding", "normalize",
@@ -115,7 +116,11 @@ class CurriculumStage:
     lr_scale: float = 1.0
 
 
-def _curriculum(stages: Sequence[Sequence[float]] | None) -> tuple[CurriculumStage, ...]:
+def parse_curriculum(
+    stages: Sequence[Sequence[float]] | None, window: int
+) -> tuple[CurriculumStage, ...]:
+    """``vae.train.window_curriculum`` as stages, checked against the model's ``window`` (the
+    training windows' length): a bad entry raises a ``ValueError`` naming the key."""
     out = []
     for item in stages or ():
         if len(item) not in (2, 3) or (len(item) == 3 and not float(item[2]) > 0):
@@ -129,6 +134,12 @@ def _curriculum(stages: Sequence[Sequence[float]] | None) -> tuple[CurriculumSta
         raise ValueError("vae.train.window_curriculum: from_step must increase strictly")
     if any(s.window < 2 for s in out):
         raise ValueError("vae.train.window_curriculum: windows must have at least 2 frames")
+    too_long = [s.window for s in out if s.window > window]
+    if too_long:
+        raise ValueError(
+            f"vae.train.window_curriculum: window {too_long[0]} is longer than the training "
+            f"windows (vae.model.window = {window} frames)"
+        )
     return tuple(out)
 
 
@@ -172,7 +183,7 @@ class VAELitModule(lightning.LightningModule):
             grad_clip_norm=float(grad_clip_norm),
             schedule=Schedule(**(schedule or {})),
             loss=LossWeights(**(loss or {})),
-            curriculum=_curriculum(window_curriculum),
+            curriculum=parse_curriculum(window_curriculum, self.vae.window),
         )
 
     # -- loss -----------------------------------------------------------------------------------

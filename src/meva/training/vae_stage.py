@@ -54,6 +54,7 @@ from meva.training.vae_eval import (
 from meva.training.vae_module import (
     VAELitModule,
     check_checkpoint_architecture,
+    parse_curriculum,
     steps_per_epoch,
 )
 
@@ -293,6 +294,7 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
     for path in (ckpt_path, init_from):  # fail before any data is loaded
         if path:
             check_checkpoint_architecture(str(path), model_cfg)
+    parse_curriculum(train_cfg["window_curriculum"], window)
 
     clips, train_clips, train_windows, val = _build_data(cfg, window, train_cfg, eval_cfg)
     module = _build_module(vae, train_windows, init_from)

@@ -109,28 +109,6 @@ def test_fused_functions_pass_gradcheck() -> None:
     assert torch.autograd.gradcheck(fn, (*per_step, *mlp))
 
 
-def test_backward_buffers_kept_between_calls_leave_earlier_gradients_intact() -> None:
-    # The backward passes reuse their internal buffers: a later backward must neither change
-    # gradients already returned nor depend on what an earlier one left in the buffers.
-    model = _tiny(delta_decoding=True, decoder_time_periods=(3.0,)).eval()
-    params = list(model.parameters())
-
-    def grads(x: torch.Tensor) -> list[torch.Tensor]:
-        out = model(x)
-        loss = (out.recon**2).sum() + out.mu.sum() + out.logvar.sum()
-        return list(torch.autograd.grad(loss, params))
-
-    x1, x2 = torch.randn(3, 7, 12, dtype=torch.float64), torch.randn(3, 7, 12, dtype=torch.float64)
-    first = grads(x1)
-    kept = [g.clone() for g in first]
-    grads(x2)
-    names = [name for name, _ in model.named_parameters()]
-    for name, g, k in zip(names, first, kept, strict=True):
-        torch.testing.assert_close(g, k, rtol=0, atol=0, msg=name)
-    for name, a, k in zip(names, grads(x1), kept, strict=True):
-        torch.testing.assert_close(a, k, rtol=0, atol=0, msg=name)
-
-
 def test_eval_mode_uses_mu_and_training_mode_samples() -> None:
     model = _tiny()
     x = torch.randn(2, 7, 12, dtype=torch.float64)

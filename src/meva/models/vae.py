@@ -33,8 +33,7 @@ matrix product per direction over all frames, done inside its function; the z pa
 decoder's input projection is computed once per sequence. Each step's gates live in one buffer
 that the input and hidden products (pre-transposed weights) accumulate into, biases added once
 before the loop; the gate maths then runs in place, and the backward uses fused kernels
-(tanh/sigmoid backward), one hidden-state product per step, preallocated per-step views and
-gradient buffers kept between calls (``_Scratch``).
+(tanh/sigmoid backward), one hidden-state product per step and preallocated per-step views.
 Every weight gradient is one large product over all T·B rows after the backward time loop
 (layout: the comment above ``_Cols``; ``tests/benchmarks/bench_vae.py`` measures the gain
 against the original's per-step style).
@@ -42,7 +41,6 @@ against the original's per-step style).
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
@@ -124,29 +122,6 @@ def _gru_step_backward(g: torch.Tensor, h: torch.Tensor, q: _Cols, gq: _Cols, t:
     torch.mul(g_n, q.r[t], out=gq.hn[t])  # d/d(h_n)
 
 
-class _Scratch(threading.local):
-    """Buffers that a backward pass uses only internally (no returned gradient is a view of
-    one), kept between calls, one per role and thread: allocated afresh, these tens of MB are
-    faulted in page by page at every training step. A CPU backward runs to completion in its
-    thread before the next one starts, so one buffer per role suffices; on other devices the
-    allocator caches freed memory itself and a fresh tensor is returned."""
-
-    def __init__(self) -> None:
-        self.buffers: dict[str, torch.Tensor] = {}
-
-    def get(self, role: str, like: torch.Tensor, *shape: int) -> torch.Tensor:
-        """An uninitialised (``shape``) tensor of ``like``'s dtype and device for ``role``."""
-        if like.device.type != "cpu":
-            return like.new_empty(shape)
-        buf = self.buffers.get(role)
-        if buf is None or buf.shape != shape or buf.dtype != like.dtype:
-            buf = self.buffers[role] = like.new_empty(shape)
-        return buf
-
-
-_SCRATCH = _Scratch()
-
-
 def _rows(x: torch.Tensor) -> torch.Tensor:
     """(..., F) → (rows, F) view for the batched weight-gradient products."""
     return x.reshape(-1, x.shape[-1])
@@ -174,7 +149,7 @@ def _scan_backward(
     gradient buffer (D, T, B, 4H), d_w_hh (D, 3H, H) and d_b_hh (D, 3H)."""
     D, T, B, _ = q.shape
     H = w_hh.shape[-1]
-    g_buf = _SCRATCH.get("scan", q, D, T, B, 4 * H)
+    g_buf = q.new_empty(D, T, B, 4 * H)
     g_step, h, qc, gc = g_out.unbind(1), hs.unbind(1), _cols(q, 1), _cols(g_buf, 1)
     g = g_step[T - 1]
     for t in range(T - 1, -1, -1):
@@ -308,9 +283,9 @@ class _AutoregressiveDecode(torch.autograd.Function):
         T, B, _ = ys.shape
         H = w_hh.shape[1]
         w_x_p = w_x.roll(H, 0)  # rows (n, r, u), as the buffer's columns [0, 3H)
-        g_buf = _SCRATCH.get("decode", ys, T, B, 4 * H)
-        g_y_all = _SCRATCH.get("decode_y", ys, *ys.shape)  # the total gradient wrt each pose
-        g_pre = [_SCRATCH.get(f"decode_mlp{k}", a, *a.shape) for k, a in enumerate(acts)]
+        g_buf = ys.new_empty(T, B, 4 * H)
+        g_y_all = torch.empty_like(ys)  # the total gradient wrt each output pose
+        g_pre = [torch.empty_like(a) for a in acts]
         h, g_y, g_in_y = hs.unbind(0), g_y_all.unbind(0), g_ys.unbind(0)
         qc, gc = _cols(q, 0), _cols(g_buf, 0)
         act, pre = [a.unbind(0) for a in acts], [p.unbind(0) for p in g_pre]

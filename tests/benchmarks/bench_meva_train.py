@@ -41,8 +41,8 @@ from meva.geometry.rotations import rot6d_to_rotmat  # noqa: E402
 from meva.models.meva import MEVA, build_meva  # noqa: E402
 from meva.models.projection import project_to_crop  # noqa: E402
 from meva.models.vae import MotionVAE  # noqa: E402
+from meva.training.optim import adam_optimizer  # noqa: E402
 from meva.training.video_losses import VideoLoss  # noqa: E402
-from meva.training.video_module import adam_optimizer  # noqa: E402
 
 log = logging.getLogger("bench_meva_train")
 

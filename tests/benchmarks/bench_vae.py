@@ -8,7 +8,7 @@ gradient-norm clip 5 and an Adam step. The reference steps ``nn.GRUCell``s by ha
 encoder directions and the decoder (concatenating [x_prev, z] at every step, no precomputation),
 as MEVA's DLow-derived RNN does, and uses torch's default Adam, as the original. Ours uses the
 optimiser our training uses (``VAELitModule.configure_optimizers``: the same Adam update with
-torch's fused kernel, ``meva.training.video_module.adam_optimizer``). Single steps alternate
+torch's fused kernel, ``meva.training.optim.adam_optimizer``). Single steps alternate
 between the two so that load from other processes hits both alike; the script reports each
 one's windows/s (from its median step time) and the median of the per-pair speed-ups
 (ours / reference). The machine is shared, so the process's CPU time per step is reported too
@@ -30,7 +30,7 @@ from torch import nn  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from meva.models.vae import MotionVAE  # noqa: E402
-from meva.training.video_module import adam_optimizer  # noqa: E402
+from meva.training.optim import adam_optimizer  # noqa: E402
 
 log = logging.getLogger("bench_vae")
 

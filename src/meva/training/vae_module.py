@@ -35,7 +35,7 @@ import lightning
 import torch
 
 from meva.models.vae import MotionVAE, VAEOutput
-from meva.training.video_module import adam_optimizer
+from meva.training.optim import adam_optimizer
 
 log = logging.getLogger(__name__)
 

@@ -41,13 +41,13 @@ from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
 from meva.evaluation.windows import run_windowed
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
+from meva.training.optim import adam_optimizer
 from meva.training.video_losses import VideoLoss
 from meva.video.dataset import VideoSequence
 
 __all__ = [
     "SequenceDataset",
     "VideoLitModule",
-    "adam_optimizer",
     "predict_sequence",
     "sequence_outputs",
 ]
@@ -143,14 +143,6 @@ class SequenceDataset(Dataset):
             "joints3d": torch.from_numpy(np.ascontiguousarray(seq.joints3d, dtype=np.float32)),
             "valid": torch.from_numpy(np.ascontiguousarray(seq.valid, dtype=bool)),
         }
-
-
-def adam_optimizer(params: list[nn.Parameter], lr: float, weight_decay: float) -> torch.optim.Adam:
-    """Adam with torch's fused kernel where it exists for these parameters (CPU since torch
-    2.4, CUDA): the same algorithm, one pass over each tensor instead of several."""
-    fused = all(p.device.type in ("cpu", "cuda") and p.is_floating_point() for p in params)
-    fused = fused and torch.torch_version.TorchVersion(torch.__version__) >= (2, 4)
-    return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=fused or None)
 
 
 def _lsgan_real(scores: torch.Tensor) -> torch.Tensor:

@@ -212,3 +212,5 @@ def test_augment_config_rejects_typos_and_bad_values() -> None:
         AugmentConfig(rate_method="cubic")
     with pytest.raises(ValueError, match="rates"):
         AugmentConfig(rates=[30, -1])
+    with pytest.raises(ValueError, match="joint_offset_deg"):
+        AugmentConfig(joint_offset_deg=-5)

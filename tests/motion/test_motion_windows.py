@@ -10,6 +10,7 @@ import torch
 from scipy.spatial.transform import Rotation
 from torch.utils.data import DataLoader
 
+from meva.geometry.rotations import rot6d_to_rotmat
 from meva.motion.clip import MotionClip
 from meva.motion.windows import MotionWindows, ValidationWindows, clip_to_rot6d, whole_windows
 
@@ -84,6 +85,32 @@ def test_bad_inputs_fail_clearly() -> None:
         MotionWindows([_clip(100, "a")], window=90, time_reverse_prob=1.5)
     with pytest.raises(IndexError):
         MotionWindows([_clip(100, "a")], window=90, epoch_size=3)[3]
+    with pytest.raises(ValueError, match="joint_offset_std"):
+        MotionWindows([_clip(100, "a")], window=90, joint_offset_std=-0.1)
+
+
+def test_joint_offsets_turn_each_body_joint_by_one_rotation_for_the_whole_window() -> None:
+    clip = _clip(120, "a")
+    plain = MotionWindows([clip], window=30, epoch_size=8, seed=3)
+    jittered = MotionWindows([clip], window=30, epoch_size=8, seed=3, joint_offset_std=0.3)
+    angles = []
+    for i in range(8):
+        a, b = plain[i], jittered[i]
+        assert a["start"] == b["start"]  # the offsets do not change which window is drawn
+        ra = rot6d_to_rotmat(a["rot6d"].reshape(30, 24, 6).double())
+        rb = rot6d_to_rotmat(b["rot6d"].reshape(30, 24, 6).double())
+        delta = rb @ ra.transpose(-1, -2)  # Δ = R' · R⁻¹, per frame and joint
+        torch.testing.assert_close(delta, delta[:1].expand_as(delta), atol=1e-5, rtol=0)
+        torch.testing.assert_close(
+            delta[:, 0], torch.eye(3, dtype=torch.float64).expand(30, 3, 3), atol=1e-6, rtol=0
+        )  # the root is left to RR
+        cos = ((delta[0, 1:].diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2).clamp(-1, 1)
+        angles.append(torch.arccos(cos))
+        assert torch.equal(jittered[i]["rot6d"], b["rot6d"])  # deterministic per (seed, epoch, i)
+    angles = torch.cat(angles)
+    # |ω| of a 3-D Gaussian with σ = 0.3 has mean σ·sqrt(8/π) ≈ 0.479 rad.
+    assert 0.40 < angles.mean().item() < 0.56
+    assert not torch.equal(jittered[0]["rot6d"], jittered[1]["rot6d"])
 
 
 def test_validation_windows_are_non_overlapping_from_the_start() -> None:
@@ -99,3 +126,19 @@ def test_validation_windows_are_non_overlapping_from_the_start() -> None:
         (2, 90),
     ]
     assert all(not v["reversed"] and v["rot6d"].shape == (90, 144) for v in covered)
+
+
+def test_clip_weights_set_each_clips_share_of_the_windows() -> None:
+    clips = [_clip(60, "a"), _clip(120, "b", seed=1)]  # 2 and 4 whole windows of 30
+    plain = MotionWindows(clips, window=30, epoch_size=3000, seed=0)
+    weighted = MotionWindows(clips, window=30, epoch_size=3000, seed=0, clip_weights=[4.0, 0.5])
+    share_a = np.mean([plain[i]["clip"] == 0 for i in range(3000)])
+    weighted_a = np.mean([weighted[i]["clip"] == 0 for i in range(3000)])
+    assert abs(share_a - 1 / 3) < 0.03  # proportional to whole windows
+    assert abs(weighted_a - 0.8) < 0.03  # 2·4 / (2·4 + 4·0.5)
+    with pytest.raises(ValueError, match="clip_weights: expected 2 non-negative"):
+        MotionWindows(clips, window=30, clip_weights=[1.0, -1.0])
+    with pytest.raises(ValueError, match="clip_weights: expected 2"):
+        MotionWindows(clips, window=30, clip_weights=[1.0])
+    with pytest.raises(ValueError, match="weight 0"):
+        MotionWindows(clips, window=30, clip_weights=[0.0, 0.0])

@@ -214,3 +214,30 @@ def test_w90_preset_is_quickstart_with_the_paper_window_and_a_curriculum() -> No
     assert [module.current_window(s, 90) for s in (0, 1999, 2000, 2999)] == [30, 30, 90, 90]
     assert module.lr_factor(1999) == 1.0 and module.lr_factor(2000) == pytest.approx(0.33)
     assert module.lr_factor(2999) == pytest.approx(0.33 * (1 - 499 / 501))
+
+
+def test_cotraining_mixes_the_second_corpus_in_at_its_share(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    own = [_clip(40, i) for i in range(2)]
+    other = [_clip(60, 20 + i) for i in range(3)]
+    seen = []
+
+    def fake_load(motion, split, cache):
+        seen.append((motion["name"], split))
+        return other
+
+    monkeypatch.setattr(vae_stage, "load_corpus", fake_load)
+    cfg = _cfg(tmp_path, "+cotrain=synthetic", "vae.cotrain.share=0.25")
+    augment = vae_stage.AugmentConfig.from_cfg(cfg.augment)
+    clips, weights = vae_stage._add_cotraining(cfg, own, augment, window=12)
+    assert seen == [("synthetic", "train")]
+    assert clips[:2] == own and len(clips) == 5
+    windows = vae_stage.MotionWindows(clips, window=12, epoch_size=4000, clip_weights=weights)
+    from_other = np.mean([windows[i]["clip"] >= 2 for i in range(4000)])
+    assert abs(from_other - 0.25) < 0.03  # 9 of 15 whole windows are the other's: 0.6 unweighted
+    none_cfg = _cfg(tmp_path)
+    assert vae_stage._add_cotraining(none_cfg, own, augment, window=12) == (own, None)
+    with pytest.raises(ValueError, match=r"vae.cotrain.share: expected a fraction in \(0, 1\)"):
+        vae_stage._add_cotraining(_cfg(tmp_path, "+cotrain=synthetic", "vae.cotrain.share=1.0"),
+                                  own, augment, window=12)  # fmt: skip

@@ -146,7 +146,9 @@ class AugmentConfig:
     ``rates`` (FR; None or empty = the clips' own rate), ``rate_method`` ("interpolate" or
     "stride"), ``mirror`` (LR) and ``mirror_trans``, ``root_draws`` (RR: random roots per
     variant; 0 = off) with ``root_mode`` and ``rotate_trans``, and ``time_reverse_prob`` (per
-    training window, used by :class:`meva.motion.windows.MotionWindows`). ``name`` is the
+    training window, used by :class:`meva.motion.windows.MotionWindows`), and
+    ``joint_offset_deg`` (a lever, 0 = off: the std in degrees of a random constant rotation
+    offset per body joint and training window, also applied by the sampler). ``name`` is the
     preset's name.
     """
 
@@ -159,6 +161,7 @@ class AugmentConfig:
     root_mode: RootMode = "hemisphere"
     rotate_trans: bool = False
     time_reverse_prob: float = 0.0
+    joint_offset_deg: float = 0.0
 
     def __post_init__(self) -> None:
         rates = tuple(float(r) for r in self.rates) if self.rates else ()
@@ -178,6 +181,10 @@ class AugmentConfig:
         if not 0.0 <= self.time_reverse_prob <= 1.0:
             raise ValueError(
                 f"augment.time_reverse_prob: expected a probability, got {self.time_reverse_prob}"
+            )
+        if not 0.0 <= self.joint_offset_deg <= 180.0:
+            raise ValueError(
+                f"augment.joint_offset_deg: expected 0-180 degrees, got {self.joint_offset_deg}"
             )
 
     @classmethod

@@ -43,7 +43,7 @@ from meva.geometry.body import build_body_model
 from meva.motion.augment import AugmentConfig, augment_corpus
 from meva.motion.clip import MotionClip
 from meva.motion.corpus import load_corpus
-from meva.motion.windows import MotionWindows
+from meva.motion.windows import MotionWindows, whole_windows
 from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.vae_eval import (
     PCAReference,
@@ -218,6 +218,28 @@ def _evaluate(
     }  # fmt: skip
 
 
+def _add_cotraining(
+    cfg: DictConfig, train_clips: list[MotionClip], augment: AugmentConfig, window: int
+) -> tuple[list[MotionClip], list[float] | None]:
+    """``train_clips`` plus the augmented train split of ``vae.cotrain.corpus`` (none: as they
+    are), and clip weights that draw ``vae.cotrain.share`` of the windows from the latter."""
+    cotrain = _plain(cfg.vae.get("cotrain")) or {}
+    corpus, share = cotrain.get("corpus"), float(cotrain.get("share", 0.0))
+    if corpus is None:
+        return train_clips, None
+    if not 0.0 < share < 1.0:
+        raise ValueError(f"vae.cotrain.share: expected a fraction in (0, 1), got {share}")
+    cache = cfg.paths.get("cache_dir") if "paths" in cfg else None
+    extra = augment_corpus(load_corpus(corpus, "train", cache), augment, seed=int(cfg.seed) + 1)
+    _check_window_coverage(extra, window, f"vae.cotrain={cotrain.get('name')} training clips")
+    own, other = whole_windows(train_clips, window).sum(), whole_windows(extra, window).sum()
+    log.info("Co-training <vae.cotrain=%s>: %d clips (%d windows) beside %d (%d windows), "
+             "%.0f%% of the training windows drawn from them", cotrain.get("name"), len(extra),
+             other, len(train_clips), own, 100 * share)  # fmt: skip
+    weights = [(1.0 - share) / own] * len(train_clips) + [share / other] * len(extra)
+    return [*train_clips, *extra], weights
+
+
 def _build_data(
     cfg: DictConfig, window: int, train_cfg: dict, eval_cfg: dict
 ) -> tuple[dict[str, list[MotionClip]], list[MotionClip], MotionWindows, torch.Tensor]:
@@ -228,9 +250,12 @@ def _build_data(
     augment = AugmentConfig.from_cfg(cfg.augment)
     train_clips = augment_corpus(clips["train"], augment, seed=int(cfg.seed))
     _check_window_coverage(train_clips, window, f"augment={augment.name} training clips")
+    train_clips, weights = _add_cotraining(cfg, train_clips, augment, window)
     train_windows = MotionWindows(train_clips, window=window,
                                   epoch_size=int(train_cfg["epoch_size"]), seed=int(cfg.seed),
-                                  time_reverse_prob=augment.time_reverse_prob)  # fmt: skip
+                                  time_reverse_prob=augment.time_reverse_prob,
+                                  joint_offset_std=math.radians(augment.joint_offset_deg),
+                                  clip_weights=weights)  # fmt: skip
     val = held_out_windows(clips["val"], window, "val", seed=eval_cfg["root_seed"],
                            root_mode=eval_cfg["root_mode"],
                            max_windows=int(train_cfg["val_windows"]))  # fmt: skip

@@ -3,7 +3,8 @@
 # its train split (conf/motion/synthetic.yaml's keys) is augmented like `motion`'s and mixed
 # into the training windows, `share` of them drawn from it. Held-out evaluation, model
 # selection and the PCA reference's fitting windows stay as they are: the held-out splits are
-# `motion`'s; the PCA is fitted on the same mixed training windows as the VAE.
+# `motion`'s; the PCA is fitted on the same mixed training windows as the VAE, and the VAE's
+# normalisation statistics are taken over every frame of both corpora.
 # Not in the defaults list (runs without co-training keep their run keys); apply it with +:
 # python src/run.py stage=vae motion=bvh +cotrain=synthetic
 defaults:

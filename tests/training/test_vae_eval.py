@@ -14,6 +14,7 @@ from meva.training.vae_eval import (
     PCAReference,
     evaluate_reconstruction,
     held_out_windows,
+    pose_and_motion_error,
     reorient_root,
     static_oracle,
     window_metrics,
@@ -113,6 +114,12 @@ def test_metrics_are_zero_for_a_perfect_reconstruction_and_positive_for_the_orac
     assert res["vae"]["accel"] == pytest.approx(res["ground_truth"]["accel"], rel=1e-4)
     assert res["static_oracle"]["mpjpe"] > 10.0  # the clip swings joints by ±0.5 rad
     assert res["static_oracle"]["accel"] == pytest.approx(0.0, abs=1e-3)  # no motion at all
+    assert res["vae"]["pose_error"] == pytest.approx(0.0, abs=1e-3)
+    assert res["vae"]["motion_error"] == pytest.approx(0.0, abs=1e-3)
+    # A held pose misses exactly the ground truth's motion about its mean.
+    assert res["ground_truth"]["motion"] > 10.0
+    assert res["static_oracle"]["motion_error"] == pytest.approx(res["ground_truth"]["motion"],
+                                                                 rel=1e-6)  # fmt: skip
     assert res["windows"] == 2 and res["frames"] == 40
 
 
@@ -127,3 +134,16 @@ def test_window_metrics_average_per_window_values() -> None:
     from meva.evaluation.metrics import mpjpe
 
     assert m["mpjpe"] == pytest.approx(mpjpe(pred[1], gt[1]) / 3)
+
+
+def test_pose_and_motion_error_separate_a_held_offset_from_a_wrong_motion() -> None:
+    gen = torch.Generator().manual_seed(4)
+    gt = torch.randn(10, 14, 3, generator=gen, dtype=torch.float64) * 0.1
+    offset = gt.clone()
+    offset[:, 0, 0] += 0.014  # joint 0 (not a hip: the pelvis alignment keeps it) 14 mm off
+    assert pose_and_motion_error(offset, gt) == pytest.approx((1.0, 0.0), abs=1e-9)
+    wobble = gt.clone()
+    sign = torch.tensor([1.0, -1.0] * 5, dtype=torch.float64)
+    wobble[:, 0, 0] += 0.014 * sign  # zero-mean over the window: motion only
+    pose, motion = pose_and_motion_error(wobble, gt)
+    assert pose == pytest.approx(0.0, abs=1e-9) and motion == pytest.approx(1.0, abs=1e-9)

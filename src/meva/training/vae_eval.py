@@ -14,6 +14,11 @@ Protocol:
   betas, zeros when it has none), per window, then averaged over windows (all have W frames, so
   this is frame-weighted): MPJPE and PA-MPJPE (prediction aligned onto the ground truth) in mm,
   ACC-ERR and the mean acceleration ``accel`` in mm/frame² (pelvis-aligned, within a window).
+  Two more split the error in a pose part and a motion part (pelvis-aligned joints, mm):
+  ``pose_error``, the distance between the window's time-mean joints and the ground truth's,
+  and ``motion_error``, the MPJPE of the joints about their own time means. The ground truth's
+  ``motion`` (its joints' mean distance from their time mean) is what a static pose misses:
+  the static oracle's ``motion_error`` equals it; a model that encodes motion comes below it.
 - **References**, on the same windows:
 
   - *static oracle*: each window replaced by its own mean pose — for every joint (root
@@ -35,7 +40,7 @@ import numpy as np
 import roma
 import torch
 
-from meva.evaluation.metrics import accel, accel_error, mpjpe, pa_mpjpe
+from meva.evaluation.metrics import accel, accel_error, align_by_pelvis, mpjpe, pa_mpjpe
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_rot6d
 from meva.models.vae import MotionVAE
@@ -50,6 +55,7 @@ __all__ = [
     "PCAReference",
     "evaluate_reconstruction",
     "held_out_windows",
+    "pose_and_motion_error",
     "reconstruct",
     "static_oracle",
     "window_metrics",
@@ -198,16 +204,30 @@ def _joints(body: BodyModel, rot6d: torch.Tensor, windows: HeldOutWindows) -> to
         return body.common14(rotmats, betas, windows.trans.to(dtype)).double()
 
 
+def pose_and_motion_error(pred: torch.Tensor, gt: torch.Tensor) -> tuple[float, float]:
+    """(pose_error, motion_error) in mm of one window (W, J, 3) in metres (module docstring)."""
+    p, g = align_by_pelvis(pred), align_by_pelvis(gt)
+    p_mean, g_mean = p.mean(axis=0), g.mean(axis=0)
+    pose = np.linalg.norm(p_mean - g_mean, axis=-1).mean()
+    motion = np.linalg.norm((p - p_mean) - (g - g_mean), axis=-1).mean()
+    return float(pose * 1000.0), float(motion * 1000.0)
+
+
 def window_metrics(
     pred_joints: torch.Tensor, gt_joints: torch.Tensor
 ) -> dict[str, float]:  # fmt: skip
-    """Mean over windows of MPJPE, PA-MPJPE (mm), ACC-ERR and accel (mm/frame²)."""
-    per = {"mpjpe": [], "pa_mpjpe": [], "accel_error": [], "accel": []}
+    """Mean over windows of MPJPE, PA-MPJPE, pose and motion error (mm), ACC-ERR and accel
+    (mm/frame²)."""
+    per = {"mpjpe": [], "pa_mpjpe": [], "accel_error": [], "accel": [], "pose_error": [],
+           "motion_error": []}  # fmt: skip
     for p, g in zip(pred_joints, gt_joints, strict=True):
         per["mpjpe"].append(mpjpe(p, g))
         per["pa_mpjpe"].append(pa_mpjpe(p, g))
         per["accel_error"].append(accel_error(p, g))
         per["accel"].append(accel(p))
+        pose, motion = pose_and_motion_error(p, g)
+        per["pose_error"].append(pose)
+        per["motion_error"].append(motion)
     return {k: float(np.mean(v)) for k, v in per.items()}
 
 
@@ -226,7 +246,9 @@ def evaluate_reconstruction(
         if pca is not None:
             recons["pca"] = pca.reconstruct(windows.rot6d)
         split = {name: window_metrics(_joints(body, r, windows), gt) for name, r in recons.items()}
-        split["ground_truth"] = {"accel": window_metrics(gt, gt)["accel"]}
+        held = gt.mean(dim=1, keepdim=True).expand_as(gt)  # a held pose misses all the motion
+        split["ground_truth"] = {"accel": window_metrics(gt, gt)["accel"],
+                                 "motion": window_metrics(held, gt)["motion_error"]}  # fmt: skip
         split["windows"] = windows.num_windows
         split["frames"] = windows.num_windows * windows.window
         results[windows.split] = split
@@ -234,17 +256,20 @@ def evaluate_reconstruction(
 
 
 def format_table(results: dict[str, dict]) -> str:
-    """A Markdown table: one row per (split, method), MPJPE / PA-MPJPE / ACC-ERR / accel."""
-    lines = ["| split | method | MPJPE | PA-MPJPE | ACC-ERR | accel (GT) | windows |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    """A Markdown table: one row per (split, method), MPJPE / PA-MPJPE / pose and motion error /
+    ACC-ERR / accel, the ground truth's motion and accel in brackets."""
+    lines = ["| split | method | MPJPE | PA-MPJPE | pose err | motion err (GT motion) | ACC-ERR "
+             "| accel (GT) | windows |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for split, res in results.items():
-        gt_accel = res["ground_truth"]["accel"]
+        gt = res["ground_truth"]
         for name in METHODS:
             if name not in res:
                 continue
             m = res[name]
             lines.append(
                 f"| {split} | {name} | {m['mpjpe']:.1f} | {m['pa_mpjpe']:.1f} | "
-                f"{m['accel_error']:.2f} | {m['accel']:.2f} ({gt_accel:.2f}) | {res['windows']} |"
+                f"{m['pose_error']:.1f} | {m['motion_error']:.1f} ({gt['motion']:.1f}) | "
+                f"{m['accel_error']:.2f} | {m['accel']:.2f} ({gt['accel']:.2f}) | "
+                f"{res['windows']} |"
             )
     return "\n".join(lines)

@@ -213,6 +213,17 @@ def pose_and_motion_error(pred: torch.Tensor, gt: torch.Tensor) -> tuple[float, 
     return float(pose * 1000.0), float(motion * 1000.0)
 
 
+def _ground_truth_stats(gt_joints: torch.Tensor) -> dict[str, float]:
+    """The ground truth's mean ``accel`` (mm/frame²) and ``motion``: its pelvis-aligned joints'
+    mean distance (mm) from their time mean, i.e. the motion error of a held pose."""
+    accels, motions = [], []
+    for g in gt_joints:
+        aligned = align_by_pelvis(g)
+        accels.append(accel(g))
+        motions.append(np.linalg.norm(aligned - aligned.mean(axis=0), axis=-1).mean() * 1000.0)
+    return {"accel": float(np.mean(accels)), "motion": float(np.mean(motions))}
+
+
 def window_metrics(
     pred_joints: torch.Tensor, gt_joints: torch.Tensor
 ) -> dict[str, float]:  # fmt: skip
@@ -246,9 +257,7 @@ def evaluate_reconstruction(
         if pca is not None:
             recons["pca"] = pca.reconstruct(windows.rot6d)
         split = {name: window_metrics(_joints(body, r, windows), gt) for name, r in recons.items()}
-        held = gt.mean(dim=1, keepdim=True).expand_as(gt)  # a held pose misses all the motion
-        split["ground_truth"] = {"accel": window_metrics(gt, gt)["accel"],
-                                 "motion": window_metrics(held, gt)["motion_error"]}  # fmt: skip
+        split["ground_truth"] = _ground_truth_stats(gt)
         split["windows"] = windows.num_windows
         split["frames"] = windows.num_windows * windows.window
         results[windows.split] = split

@@ -25,7 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "src"))
 
-from meva.motion.retarget import builtin_target, bvh_to_clip  # noqa: E402
+from meva.motion.retarget import builtin_target, load_bvh  # noqa: E402
 
 log = logging.getLogger("bench_bvh")
 
@@ -33,7 +33,7 @@ log = logging.getLogger("bench_bvh")
 def _convert_all(files: list[Path], cache: Path) -> tuple[float, list]:
     target = builtin_target()
     start = time.perf_counter()
-    clips = [bvh_to_clip(f, cache_dir=cache, target=target) for f in files]
+    clips = [load_bvh(f, cache_dir=cache, target=target) for f in files]
     return time.perf_counter() - start, clips
 
 

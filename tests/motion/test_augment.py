@@ -22,7 +22,7 @@ from meva.motion.augment import (
     time_reverse,
 )
 from meva.motion.clip import MotionClip
-from meva.motion.retarget import builtin_target, bvh_to_clip
+from meva.motion.retarget import builtin_target, load_bvh
 
 ROOT = Path(__file__).resolve().parents[2]
 WALK = ROOT / ".." / "shared" / "data" / "cmu_mocap" / "train" / "02_01.bvh"
@@ -75,7 +75,7 @@ def test_mirror_twice_is_the_original_and_mirrors_joints_through_x0() -> None:
 
 @pytest.mark.skipif(not WALK.is_file(), reason="../shared/data/cmu_mocap is absent")
 def test_the_mirror_of_a_real_walk_swaps_the_leading_foot() -> None:
-    walk = bvh_to_clip(WALK, target=builtin_target())
+    walk = load_bvh(WALK, target=builtin_target())
     mirrored = mirror(walk)
     body = BodyModel.builtin()
 

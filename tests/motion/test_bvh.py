@@ -20,7 +20,6 @@ from meva.geometry.body import BodyModel
 from meva.motion.bvh import (
     end_site_positions,
     forward_kinematics,
-    load_bvh,
     local_rotations,
     parse_bvh,
     read_bvh,
@@ -31,10 +30,10 @@ from meva.motion.retarget import (
     CONVERTER_VERSION,
     SMPL_MAP_NAMES,
     builtin_target,
-    bvh_to_clip,
     calibration_frames,
     cmu_subject,
     detect_convention,
+    load_bvh,
     load_conventions,
     resolve_chains,
     retarget,
@@ -310,7 +309,7 @@ def test_every_shipped_clip_is_retargeted_within_8_degrees(
         glob_r, glob_p = forward_kinematics(motion)
         drop = calibration_frames(glob_r, mapped, motion.fps)
         drops[path.name] = drop
-        clip = bvh_to_clip(path, cache_dir=cmu_cache / "bvh", target=target)
+        clip = load_bvh(path, cache_dir=cmu_cache / "bvh", target=target)
         assert clip.fps == 30.0
         frames = drop + np.round(np.arange(clip.num_frames) * motion.fps / 30.0).astype(int)
         joints = _posed_joints(body, clip.poses, clip.trans)
@@ -334,7 +333,7 @@ def test_units_are_normalised_by_skeleton_height() -> None:
     """The cm (Daz), cm/128 (scaled Daz) and ASF-unit skeletons all land at metre scale."""
     target = builtin_target()
     for name in ("train/02_01.bvh", "train/60_05_scaled.bvh", "dev/12_01_mb.bvh", "dev/16_01.bvh"):
-        clip = bvh_to_clip(CMU / name, target=target, target_fps=None)
+        clip = load_bvh(CMU / name, target=target, target_fps=None)
         pelvis_height = np.median(clip.trans[:, 1] + target.joints[0, 1])
         assert 0.8 < pelvis_height < 1.05, name  # the built-in pelvis stands 0.93 m high
         speed = np.linalg.norm(np.diff(clip.trans[:, [0, 2]], axis=0), axis=1) * clip.fps

@@ -201,7 +201,7 @@ def test_real_cmu_mocap_clip_films_with_consistent_labels(body):
     path = DATA / "cmu_mocap" / "train" / "02_01.bvh"
     if not path.is_file():
         pytest.skip(f"real data not found: {path} (../shared/data is absent in a fresh clone)")
-    from meva.motion.bvh import load_bvh
+    from meva.motion.retarget import load_bvh
 
     clip = load_bvh(path)
     config = _config()

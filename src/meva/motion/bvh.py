@@ -13,8 +13,8 @@ Conventions of the format, as this module reads them:
   root's position channels are its position in the world).
 - Parents precede their children in file order, so joint ``j``'s parent index is ``< j``.
 
-:func:`load_bvh` reads a file and retargets it to a SMPL-24 :class:`~meva.motion.clip.MotionClip`
-(the retargeting lives in :mod:`meva.motion.retarget`).
+Reading a file *as a motion clip* (retargeted to SMPL-24) is :func:`meva.motion.retarget.load_bvh`:
+this module knows the format only, so it depends on nothing else in meva.
 """
 
 from __future__ import annotations
@@ -22,14 +22,9 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
-
-if TYPE_CHECKING:
-    from meva.motion.clip import MotionClip
-    from meva.motion.retarget import RetargetTarget
 
 __all__ = [
     "BvhJoint",
@@ -37,7 +32,6 @@ __all__ = [
     "BvhSkeleton",
     "end_site_positions",
     "forward_kinematics",
-    "load_bvh",
     "local_rotations",
     "local_translations",
     "parse_bvh",
@@ -340,32 +334,3 @@ def end_site_positions(
     idx = [j for j, _ in ends]
     offsets = np.stack([e for _, e in ends])
     return positions[:, idx] + np.einsum("tkab,kb->tka", global_rot[:, idx], offsets)
-
-
-def load_bvh(
-    path: str | os.PathLike,
-    mapping_file: str | os.PathLike | None = None,
-    convention: str | None = None,
-    cache_dir: str | os.PathLike | None = None,
-    target: RetargetTarget | None = None,
-    target_fps: float | None = 30.0,
-    subject: str | None = None,
-    skip_frames: int | None = None,
-) -> MotionClip:
-    """Read a BVH file and retarget it to a SMPL-24 clip at ``target_fps``.
-
-    See :func:`meva.motion.retarget.bvh_to_clip` for the arguments; this is its public name.
-    """
-    # Imported here: retarget builds on this module's parser, so a top-level import would cycle.
-    from meva.motion.retarget import bvh_to_clip
-
-    return bvh_to_clip(
-        path,
-        mapping_file=mapping_file,
-        convention=convention,
-        cache_dir=cache_dir,
-        target=target,
-        target_fps=target_fps,
-        subject=subject,
-        skip_frames=skip_frames,
-    )

@@ -5,7 +5,7 @@
 - ``synthetic``: the procedural generator (:func:`meva.motion.synthetic.synthetic_corpus`),
   called with the split and the other keys of ``conf/motion/synthetic.yaml``;
 - ``bvh``: every file matching ``pattern`` under ``root``, retargeted to SMPL-24
-  (:func:`meva.motion.retarget.bvh_to_clip`), cached under ``cache_dir/bvh``;
+  (:func:`meva.motion.retarget.load_bvh`), cached under ``cache_dir/bvh``;
 - ``amass``: every motion ``.npz`` under ``root`` (:func:`meva.motion.amass.load_amass`).
 
 Real corpora are split train/val/test by subject (a performer never appears in two splits), by
@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from meva.motion.amass import SHAPE_FILE_NAME, load_amass
 from meva.motion.clip import MotionClip
-from meva.motion.retarget import builtin_target, bvh_to_clip, cmu_subject
+from meva.motion.retarget import builtin_target, cmu_subject, load_bvh
 
 log = logging.getLogger(__name__)
 
@@ -131,7 +131,7 @@ def _load_bvh_corpus(cfg: Mapping, split: str, cache_dir: Path | None) -> list[M
     chosen = _select(files, subjects, _split_of(cfg), split, str(root))
     target = builtin_target()
     return [
-        bvh_to_clip(
+        load_bvh(
             f,
             mapping_file=cfg.get("mapping_file"),
             convention=cfg.get("convention"),

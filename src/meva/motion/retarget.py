@@ -70,11 +70,11 @@ __all__ = [
     "Convention",
     "RetargetTarget",
     "builtin_target",
-    "bvh_to_clip",
     "calibration_frames",
     "cmu_subject",
     "detect_convention",
     "find_mapping_file",
+    "load_bvh",
     "load_conventions",
     "resolve_chains",
     "rest_alignment",
@@ -518,7 +518,7 @@ def cmu_subject(stem: str) -> str:
     return str(int(head)) if head.isdigit() else head
 
 
-def bvh_to_clip(
+def load_bvh(
     path: str | os.PathLike,
     mapping_file: str | os.PathLike | None = None,
     convention: str | None = None,
@@ -566,19 +566,31 @@ def bvh_to_clip(
     key = ClipCache.key(content, CONVERTER_VERSION, settings)
     if cache is not None and (cached := cache.load(key)) is not None:
         return cached
-    motion = parse_bvh(content.decode("utf-8", errors="replace"), where=str(path))
-    chosen = (
-        conventions[convention]
-        if convention is not None
-        else detect_convention(motion.skeleton, conventions, str(path))
-    )
-    poses, trans, dropped = retarget(motion, chosen, target, skip_frames)
-    log.debug("%s: convention %s, dropped %d calibration frames", path, chosen.name, dropped)
-    clip = MotionClip(
-        poses=poses, trans=trans, fps=motion.fps, source="bvh", subject=subject, name=path.stem
-    )
+    chosen = conventions.get(convention) if convention is not None else None
+    clip = _convert(path, content, conventions, chosen, target, subject, skip_frames)
     if target_fps is not None:
         clip = resample_clip(clip, target_fps)
     if cache is not None:
         cache.store(key, clip)
     return clip
+
+
+def _convert(
+    path: Path,
+    content: bytes,
+    conventions: Mapping[str, Convention],
+    chosen: Convention | None,
+    target: RetargetTarget,
+    subject: str,
+    skip_frames: int | None,
+) -> MotionClip:
+    """Parse ``content`` (the bytes of ``path``) and retarget it with ``chosen`` (None: detect
+    the convention among ``conventions``), at the file's own frame rate."""
+    motion = parse_bvh(content.decode("utf-8", errors="replace"), where=str(path))
+    if chosen is None:
+        chosen = detect_convention(motion.skeleton, conventions, str(path))
+    poses, trans, dropped = retarget(motion, chosen, target, skip_frames)
+    log.debug("%s: convention %s, dropped %d calibration frames", path, chosen.name, dropped)
+    return MotionClip(
+        poses=poses, trans=trans, fps=motion.fps, source="bvh", subject=subject, name=path.stem
+    )

@@ -23,11 +23,12 @@ from __future__ import annotations
 import logging
 import shlex
 import sys
-import warnings
 from pathlib import Path
 
-# torch 2.13 + Lightning 2.6 emit a pytree LeafSpec FutureWarning on import; filter it once, here.
-warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+from meva.third_party_notices import silence_third_party_notices
+
+# Before Lightning is imported: torch 2.13's LeafSpec FutureWarning and Lightning's tips, once.
+silence_third_party_notices()
 
 from meva.report import ReportSettings, generate  # noqa: E402
 

@@ -6,10 +6,10 @@ to :func:`meva.pipeline.run`, which runs the stages the experiment needs.
 
 from __future__ import annotations
 
-import warnings
+from meva.third_party_notices import silence_third_party_notices
 
-# torch 2.13 + Lightning 2.6 emit a pytree LeafSpec FutureWarning on import; filter it once, here.
-warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+# Before Lightning is imported: torch 2.13's LeafSpec FutureWarning and Lightning's tips, once.
+silence_third_party_notices()
 
 import hydra  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402

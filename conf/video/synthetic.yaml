@@ -11,9 +11,9 @@ feature_dim: 256
 betas_std: 1.0
 # Side of the square crop box around the keypoints, relative to their extent (VIBE: 1.2).
 bbox_scale: 1.2
-# Training windows: length, the 2D share of each batch (paper 0.6: 19 of 32) and whether an
-# extra end-aligned window covers the tail frames a regular stride leaves out.
-seqlen: 90
+# Training windows (their length is the model's, model.seqlen): the 2D share of each batch
+# (paper 0.6: 19 of 32) and whether an extra end-aligned window covers the tail frames a regular
+# stride leaves out.
 data_2d_ratio: 0.6
 tail_window: true
 

@@ -2,9 +2,9 @@
 # {db_dir}/{dataset}_{db_split}_db.pt, joblib files read with a restricted unpickler.
 name: vibe_db
 db_dir: ${paths.data_dir}/vibe_db
-# Training windows: length, the 2D share of each batch (paper: 0.6, i.e. 19 of 32) and whether an
-# extra end-aligned window covers the tail frames (false = VIBE, which drops them).
-seqlen: 90
+# Training windows (their length is the model's, model.seqlen): the 2D share of each batch
+# (paper: 0.6, i.e. 19 of 32) and whether an extra end-aligned window covers the tail frames
+# (false = VIBE, which drops them).
 data_2d_ratio: 0.6
 tail_window: false
 # The crop around each database bbox, relative to its size (VIBE's keypoint transform: 1.2).

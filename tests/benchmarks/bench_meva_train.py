@@ -29,9 +29,10 @@ import argparse
 import logging
 import statistics
 import time
-import warnings
 
-warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+from meva.third_party_notices import silence_third_party_notices
+
+silence_third_party_notices()
 
 import torch  # noqa: E402
 from tqdm import tqdm  # noqa: E402

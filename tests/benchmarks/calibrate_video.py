@@ -39,7 +39,8 @@ from meva.evaluation.metrics import (  # noqa: E402
 )
 from meva.geometry.body import BodyModel  # noqa: E402
 from meva.geometry.rotations import aa_to_rotmat, rot6d_to_rotmat  # noqa: E402
-from meva.video.dataset import VideoSequence, video_split  # noqa: E402
+from meva.video.dataset import VideoSequence  # noqa: E402
+from meva.video.sources import video_split  # noqa: E402
 
 log = logging.getLogger("calibrate_video")
 

@@ -29,7 +29,7 @@ from meva.training import eval_stage, video_stage
 from meva.training.vae_module import VAELitModule
 from meva.training.video_model import load_video_model
 from meva.training.video_module import predict_sequence
-from meva.video.dataset import video_split
+from meva.video.sources import video_split
 
 pytestmark = [
     pytest.mark.filterwarnings("ignore:Checkpoint directory .* exists and is not empty"),

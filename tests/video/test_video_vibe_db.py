@@ -185,7 +185,6 @@ def test_vibe_split_windows_each_dataset_at_its_stride(tmp_path):
     cfg = {
         "name": "vibe_db",
         "db_dir": str(tmp_path),
-        "seqlen": 90,
         "data_2d_ratio": 0.6,
         "tail_window": False,
         "crop_scale": 1.2,
@@ -223,7 +222,7 @@ def test_vibe_split_windows_each_dataset_at_its_stride(tmp_path):
 def test_the_config_groups_compose_and_build(tmp_path):
     from hydra import compose, initialize_config_dir
 
-    from meva.video.dataset import video_split
+    from meva.video.sources import video_split
     from meva.video.synthetic import SyntheticVideoConfig
 
     conf = Path(__file__).resolve().parents[2] / "conf"

@@ -22,6 +22,7 @@ from tqdm import tqdm
 from meva.geometry.body import BodyModel, build_body_model
 from meva.geometry.joints import SMPL24_NAMES, SMPL_PARENTS
 from meva.geometry.rotations import aa_to_rotmat
+from meva.plain_config import plain
 
 log = logging.getLogger(__name__)
 
@@ -105,11 +106,7 @@ def _bone_lengths(joints: torch.Tensor) -> torch.Tensor:
 
 def body_demo(cfg: DictConfig) -> dict:
     """Build ``cfg.body``, pose ``cfg.body_demo.frames`` random poses, log and return statistics."""
-    body = build_body_model(
-        source=cfg.body.source,
-        model_path=cfg.body.get("model_path"),
-        h36m_regressor_path=cfg.body.get("h36m_regressor_path"),
-    )
+    body = build_body_model(**plain(cfg.body))
     frames, seed = int(cfg.body_demo.frames), int(cfg.body_demo.seed)
     log.info("Body model %s <cfg.body.source=%s>", body.extra_repr(), cfg.body.source)
     poses = random_human_poses(frames, seed)

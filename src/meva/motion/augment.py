@@ -42,6 +42,7 @@ from tqdm import tqdm
 from meva.geometry.mirror import mirror_aa, mirror_translation
 from meva.motion.clip import MotionClip
 from meva.motion.resample import resample_clip
+from meva.plain_config import plain
 
 log = logging.getLogger(__name__)
 
@@ -190,9 +191,7 @@ class AugmentConfig:
     @classmethod
     def from_cfg(cls, cfg: object) -> AugmentConfig:
         """Build from a config mapping (e.g. ``cfg.augment``); unknown keys raise a TypeError."""
-        from omegaconf import OmegaConf
-
-        values = OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
+        values = plain(cfg)
         if not isinstance(values, dict):
             raise TypeError(f"augment config: expected a mapping, got {type(cfg).__name__}")
         return cls(**values)

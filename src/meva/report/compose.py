@@ -30,6 +30,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from meva.pipeline import StagePlan, plan_stages
+from meva.plain_config import plain
 
 __all__ = ["RowComposer", "RowIssue", "RunPlan", "run_command", "stage_target"]
 
@@ -101,7 +102,7 @@ class RunPlan:
             value = OmegaConf.select(self.cfg, path, default="?", throw_on_missing=False)
         except OmegaConfBaseException as error:
             return f"? ({error})"
-        return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+        return plain(value)
 
     def data_summary(self) -> str:
         """Which data the run used: the data groups' names and any file fingerprints."""

@@ -28,14 +28,13 @@ from __future__ import annotations
 import json
 import logging
 import time
-import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from meva.evaluation.filters import RotationFilter
 from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
@@ -43,10 +42,12 @@ from meva.geometry.body import BodyModel, build_body_model
 from meva.geometry.rotations import rot6d_to_rotmat
 from meva.models.meva import MEVA
 from meva.models.vibe import VIBE
+from meva.plain_config import plain
 from meva.store import atomic_write
 from meva.training.video_model import load_video_model
 from meva.training.video_module import predict_sequence, sequence_outputs
-from meva.video.dataset import VideoSequence, video_split
+from meva.video.dataset import VideoSequence
+from meva.video.sources import video_split
 
 __all__ = [
     "COARSE_FINE_FILE",
@@ -247,17 +248,16 @@ def run_eval_stage(
       joints in metres, for every sequence with common-14 labels (see
       :func:`evaluate_sequences`).
     """
-    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    body_cfg = OmegaConf.to_container(cfg.body, resolve=True)
+    body_cfg = plain(cfg.body)
     model, meta = load_video_model(video_checkpoint, build_body_model(**body_cfg))
     if meta["body"] != body_cfg:
         raise ValueError(
             f"video model {video_checkpoint} was trained with body {meta['body']}, but the eval "
             f"config has body {body_cfg}; evaluate with the training body"
         )
-    protocol = Protocol.from_mapping(OmegaConf.to_container(cfg.eval, resolve=True))
+    protocol = Protocol.from_mapping(plain(cfg.eval))
     if protocol.window != model.seqlen:
         log.warning("eval.window=%d differs from the window the model was trained on "
                     "(model.seqlen=%d)", protocol.window, model.seqlen)  # fmt: skip

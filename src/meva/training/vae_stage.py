@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from torch.utils.data import DataLoader, DistributedSampler
 
 from meva.geometry.body import build_body_model
@@ -44,6 +44,7 @@ from meva.motion.augment import AugmentConfig, augment_corpus
 from meva.motion.clip import MotionClip
 from meva.motion.corpus import load_corpus
 from meva.motion.windows import MotionWindows, whole_windows
+from meva.plain_config import plain
 from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.vae_eval import (
     PCAReference,
@@ -61,10 +62,6 @@ from meva.training.vae_module import (
 log = logging.getLogger(__name__)
 
 __all__ = ["run_vae_stage"]
-
-
-def _plain(cfg: Any) -> Any:
-    return OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
 
 
 def _check_window_coverage(clips: Sequence[MotionClip], window: int, what: str) -> None:
@@ -107,7 +104,7 @@ _TRAINER_KEYS_OWNED = ("max_epochs", "max_steps", "check_val_every_n_epoch",
 
 
 def _trainer(cfg: DictConfig, out_dir: Path, train_cfg: dict) -> lightning.Trainer:
-    trainer_cfg = _plain(cfg.trainer)
+    trainer_cfg = plain(cfg.trainer)
     clash = sorted(set(trainer_cfg) & set(_TRAINER_KEYS_OWNED))
     if clash:
         raise ValueError(
@@ -178,7 +175,7 @@ class _WindowData(lightning.LightningDataModule):
 
 def _load_splits(cfg: DictConfig, eval_splits: Sequence[str]) -> dict[str, list[MotionClip]]:
     cache = cfg.paths.get("cache_dir") if "paths" in cfg else None
-    motion = _plain(cfg.motion)
+    motion = plain(cfg.motion)
     needed = ["train", *[s for s in eval_splits if s != "train"]]
     if "val" not in needed:
         needed.append("val")
@@ -191,7 +188,7 @@ def _evaluate(
 ) -> dict[str, Any]:  # fmt: skip
     model = module.vae.float()
     window = model.window
-    body = build_body_model(**_plain(cfg.body))
+    body = build_body_model(**plain(cfg.body))
     held_out = [
         held_out_windows(clips[s], window, s, seed=eval_cfg["root_seed"],
                          root_mode=eval_cfg["root_mode"], max_windows=eval_cfg["max_windows"])
@@ -223,7 +220,7 @@ def _add_cotraining(
 ) -> tuple[list[MotionClip], list[float] | None]:
     """``train_clips`` plus the augmented train split of ``vae.cotrain.corpus`` (none: as they
     are), and clip weights that draw ``vae.cotrain.share`` of the windows from the latter."""
-    cotrain = _plain(cfg.vae.get("cotrain")) or {}
+    cotrain = plain(cfg.vae.get("cotrain")) or {}
     corpus, share = cotrain.get("corpus"), float(cotrain.get("share", 0.0))
     if corpus is None:
         return train_clips, None
@@ -303,11 +300,10 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
     is the same architecture); otherwise training starts from scratch, or from
     ``vae.train.init_from``.
     """
-    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
     out_dir = Path(out_dir)
     if not is_follower():  # a DDP follower trains in rank 0's folder and creates nothing
         out_dir.mkdir(parents=True, exist_ok=True)
-    vae = _plain(cfg.vae)
+    vae = plain(cfg.vae)
     model_cfg, train_cfg, eval_cfg = vae["model"], vae["train"], vae["eval"]
     window = int(model_cfg["window"])
     lightning.seed_everything(int(cfg.seed), workers=True, verbose=False)

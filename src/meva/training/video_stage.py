@@ -46,7 +46,7 @@ import roma
 import torch
 from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from torch.utils.data import DataLoader, DistributedSampler, Sampler
 
 from meva.evaluation.protocol import Protocol
@@ -55,6 +55,7 @@ from meva.geometry.rotations import aa_to_rotmat, rot6d_to_aa, rotmat_to_rot6d
 from meva.models.meva import MEVA
 from meva.models.vae import MotionVAE
 from meva.models.vibe import VIBE
+from meva.plain_config import plain
 from meva.store import atomic_write
 from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.eval_stage import evaluate_sequences
@@ -73,8 +74,8 @@ from meva.video.dataset import (
     VideoSequence,
     collate_windows,
     mixed_training_set,
-    video_split,
 )
+from meva.video.sources import video_split
 
 __all__ = ["run_video_stage", "training_mean_parameters", "validation_protocol"]
 
@@ -84,10 +85,6 @@ _TRAINER_KEYS_OWNED = ("max_epochs", "max_steps", "callbacks", "logger", "defaul
                        "check_val_every_n_epoch", "reload_dataloaders_every_n_epochs",
                        "gradient_clip_val")  # fmt: skip
 _MEAN_CAMERA_FRAMES = 20000  # frames sampled (evenly) to fit the mean camera
-
-
-def _plain(cfg: Any) -> Any:
-    return OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
 
 
 # ----------------------------------------------------------------------------------------------
@@ -105,7 +102,7 @@ def _vae_for(
             log.info("model=%s uses no VAE; the VAE artifact %s is not read", model.name,
                      vae_checkpoint)  # fmt: skip
         return None, None
-    vae_model = dict(_plain(cfg.vae.model))
+    vae_model = dict(plain(cfg.vae.model))
     if model.pretrained_vae:
         return load_pretrained_vae(vae_checkpoint, vae_model)
     log.info("Building the VAE from scratch <model.pretrained_vae=false>: its decoder trains "
@@ -283,7 +280,7 @@ def _motion_windows(cfg: DictConfig, seqlen: int, epoch_size: int) -> Any:
     from meva.motion.corpus import load_corpus
     from meva.motion.windows import MotionWindows
 
-    clips = load_corpus(_plain(cfg.motion), "train", cfg.paths.get("cache_dir"))
+    clips = load_corpus(plain(cfg.motion), "train", cfg.paths.get("cache_dir"))
     return MotionWindows(clips, window=seqlen, epoch_size=epoch_size, seed=int(cfg.seed))
 
 
@@ -301,7 +298,7 @@ def validation_protocol(seqlen: int, fps: float = 30.0) -> Protocol:
 
 
 def _trainer(cfg: DictConfig, out_dir: Path, training: Mapping[str, Any]) -> lightning.Trainer:
-    trainer_cfg = dict(_plain(cfg.trainer))
+    trainer_cfg = dict(plain(cfg.trainer))
     clash = sorted(set(trainer_cfg) & {*_TRAINER_KEYS_OWNED, "use_distributed_sampler"})
     if clash:
         raise ValueError(
@@ -337,7 +334,7 @@ def _trainer(cfg: DictConfig, out_dir: Path, training: Mapping[str, Any]) -> lig
     )
 
 
-def _check_training(training: Mapping[str, Any], seqlen: int, video_seqlen: int | None) -> None:
+def _check_training(training: Mapping[str, Any]) -> None:
     for key in ("epochs", "iters_per_epoch", "batch_size", "val_every_n_epochs"):
         value = training[key]
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
@@ -346,13 +343,6 @@ def _check_training(training: Mapping[str, Any], seqlen: int, video_seqlen: int 
         raise ValueError(
             f"model.training.epochs={training['epochs']} must be a multiple of "
             f"val_every_n_epochs={training['val_every_n_epochs']} so the last epoch is validated"
-        )
-    if video_seqlen is not None and video_seqlen != seqlen:
-        log.info(
-            "Training windows follow model.seqlen=%d <model.seqlen> (video.seqlen=%d is the "
-            "data config's standalone default; the video stage does not read it)",
-            seqlen,
-            video_seqlen,
         )
 
 
@@ -365,20 +355,19 @@ def run_video_stage(
     ignored otherwise). ``resume=True`` continues from ``checkpoints/last.ckpt`` when present.
     Returns the selected checkpoint's validation metrics and the training statistics.
     """
-    warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
     out_dir = Path(out_dir)
     if not is_follower():  # a DDP follower trains in rank 0's folder and creates nothing
         out_dir.mkdir(parents=True, exist_ok=True)
-    model_cfg = _plain(cfg.model)
+    model_cfg = plain(cfg.model)
     check_model_config(model_cfg)
     training = model_cfg["training"]
     seqlen = int(model_cfg["seqlen"])
-    _check_training(training, seqlen, cfg.video.get("seqlen"))
+    _check_training(training)
     lightning.seed_everything(int(cfg.seed), workers=True, verbose=False)
     started = time.perf_counter()
 
     vae, vae_cfg = _vae_for(cfg, vae_checkpoint)  # first: a missing VAE artifact fails fast
-    body = build_body_model(**_plain(cfg.body))
+    body = build_body_model(**plain(cfg.body))
     splits = {split: video_split(cfg, split) for split in ("train", "val")}
     feature_dim = _feature_dim(splits)
     val_sequences = [s for s in _sequences(splits["val"]) if s.has_3d]
@@ -436,7 +425,7 @@ def run_video_stage(
     selected = f"checkpoints/{chosen.name} (epoch {state['epoch']})"
     val = evaluate_sequences(model, val_sequences, validation_protocol(seqlen),
                              training["eval_chunk_size"])  # fmt: skip
-    save_video_model(out_dir / MODEL_FILE, model, model_cfg, vae_cfg, _plain(cfg.body),
+    save_video_model(out_dir / MODEL_FILE, model, model_cfg, vae_cfg, plain(cfg.body),
                      feature_dim, selected, val["metrics"])  # fmt: skip
     frames = module.batches_this_session * training["batch_size"] * seqlen * trainer.world_size
     metrics = {

@@ -6,7 +6,9 @@
 - :mod:`~meva.video.vibe_db`: safe reading of VIBE-format joblib databases (``video=vibe_db``);
 - :mod:`~meva.video.threedpw`: 3DPW sequence pickles as per-person clips with valid masks;
 - :mod:`~meva.video.dataset`: the common :class:`VideoSequence` schema, training windows and
-  mixed 2D/3D batches, and :func:`video_split` (the config-driven entry point).
+  mixed 2D/3D batches;
+- :mod:`~meva.video.sources`: :func:`video_split`, the config-driven entry point (moved here
+  from ``meva.video.dataset``, which the sources build on).
 """
 
 from meva.video.dataset import (
@@ -17,8 +19,8 @@ from meva.video.dataset import (
     collate_windows,
     mixed_training_loader,
     mixed_training_set,
-    video_split,
 )
+from meva.video.sources import video_split
 
 __all__ = [
     "MixedBatchSampler",

@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
-from omegaconf import DictConfig
 from torch.utils.data import ConcatDataset, DataLoader, Dataset, Sampler
 
 __all__ = [
@@ -46,7 +45,6 @@ __all__ = [
     "mixed_training_loader",
     "mixed_training_set",
     "plan_training_windows",
-    "video_split",
 ]
 
 log = logging.getLogger(__name__)
@@ -418,25 +416,6 @@ def mixed_training_set(
             p.num_frames,
         )
     return WindowBatches([*windows_2d, *windows_3d]), sampler
-
-
-def video_split(cfg: DictConfig, split: str) -> dict[str, VideoDatasetPart]:
-    """The datasets of ``split`` for a composed root config, by ``cfg.video.name``.
-
-    ``synthetic`` films ``cfg.motion``'s corpus (generated once, cached under
-    ``cfg.paths.cache_dir``); ``vibe_db`` reads the databases under ``cfg.video.db_dir``. The
-    sources are imported here, on demand, because they import this module for the schema.
-    """
-    name = cfg.video.name
-    if name == "synthetic":
-        from meva.video.synthetic import synthetic_video
-
-        return synthetic_video(cfg).split(split)
-    if name == "vibe_db":
-        from meva.video.vibe_db import vibe_split
-
-        return vibe_split(cfg.video, split)
-    raise ValueError(f"video.name: expected 'synthetic' or 'vibe_db', got {name!r}")
 
 
 def mixed_training_loader(

@@ -46,13 +46,15 @@ from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from tqdm import tqdm
 
-from meva.geometry.body import BodyModel
+from meva.geometry.body import BodyModel, build_body_model
 from meva.geometry.rotations import aa_to_rot6d, quat_to_rotmat, rotmat_to_rot6d
 from meva.motion.clip import MotionClip
+from meva.motion.corpus import load_corpus
 from meva.motion.resample import resample_clip
+from meva.plain_config import plain
 from meva.video.backbone import FrozenBackbone
 from meva.video.camera import (
     CameraIntrinsics,
@@ -468,32 +470,17 @@ class SyntheticVideo:
         }
 
 
-def _body_from_cfg(body_cfg: DictConfig | Mapping[str, Any]) -> BodyModel:
-    """The body of ``conf/body/*.yaml``: ``builtin``, or an SMPL model file."""
-    source = body_cfg["source"]
-    if source == "builtin":
-        return BodyModel.builtin()
-    if source == "file":
-        return BodyModel.from_file(body_cfg["model_path"], body_cfg.get("h36m_regressor_path"))
-    raise ValueError(f"body.source: expected 'builtin' or 'file', got {source!r}")
-
-
 def synthetic_video(cfg: DictConfig) -> SyntheticVideo:
     """The benchmark of a composed root config: ``cfg.video`` filmed from ``cfg.motion``'s
     corpus with ``cfg.body``, cached under ``cfg.paths.cache_dir``."""
-    from meva.motion.corpus import load_corpus  # the motion layer's corpus loader
-
     cache_dir = Path(cfg.paths.cache_dir)
 
     def clips(split: str) -> list[MotionClip]:
         return load_corpus(cfg.motion, split, cache_dir)
 
-    def plain(node: Any) -> Any:
-        return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
-
     return SyntheticVideo(
         config=SyntheticVideoConfig.from_cfg(cfg.video),
-        body=_body_from_cfg(cfg.body),
+        body=build_body_model(**plain(cfg.body)),
         clips_for_split=clips,
         cache_dir=cache_dir,
         motion_key=plain(cfg.motion),

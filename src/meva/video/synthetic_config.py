@@ -12,8 +12,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
+from meva.plain_config import plain
 from meva.video.backbone import FrozenBackbone
 from meva.video.camera import CameraIntrinsics
 from meva.video.dataset import NUM_KEYPOINTS
@@ -167,7 +168,6 @@ class SyntheticVideoConfig:
     feature_dim: int
     betas_std: float
     bbox_scale: float
-    seqlen: int
     data_2d_ratio: float
     tail_window: bool
     backbone: BackboneSpec
@@ -177,7 +177,7 @@ class SyntheticVideoConfig:
     @classmethod
     def from_cfg(cls, cfg: DictConfig | Mapping[str, Any]) -> SyntheticVideoConfig:
         """Build from the config group; unknown or missing keys raise TypeError."""
-        d = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+        d = dict(plain(cfg))
         d = dict(d)
         name = d.pop("name", "synthetic")
         if name != "synthetic":

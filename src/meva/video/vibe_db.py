@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
 
 from meva.geometry.joints import COMMON14_NAMES
+from meva.plain_config import plain
 from meva.video.camera import CROP_SIZE, normalize_to_crop
 from meva.video.dataset import NUM_KEYPOINTS, VideoDatasetPart, VideoSequence
 from meva.video.joblib_reader import load_pickled
@@ -382,11 +382,7 @@ class VibeSplitEntry:
 
 def vibe_split(video_cfg: Mapping[str, Any], split: str) -> dict[str, VideoDatasetPart]:
     """The databases of ``split`` as :class:`~meva.video.dataset.VideoDatasetPart` objects."""
-    cfg = (
-        OmegaConf.to_container(video_cfg, resolve=True)
-        if isinstance(video_cfg, DictConfig)
-        else dict(video_cfg)
-    )
+    cfg = dict(plain(video_cfg))
     splits = cfg["splits"]
     if split not in splits:
         raise ValueError(f"split: expected one of {sorted(splits)}, got {split!r}")

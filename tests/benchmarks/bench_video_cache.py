@@ -27,7 +27,11 @@ from hydra import compose, initialize_config_dir
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "src"))
 
-from meva.video.dataset import VideoDatasetPart, mixed_training_loader  # noqa: E402
+from meva.video.dataset import (  # noqa: E402
+    VideoDatasetPart,
+    mixed_training_loader,
+    mixed_training_set,
+)
 from meva.video.synthetic import synthetic_video  # noqa: E402
 
 TARGET_MS = 20.0
@@ -44,7 +48,9 @@ def _evict(path: Path) -> None:
 
 
 def _time_batches(parts: list[VideoDatasetPart], batches: int) -> tuple[float, list[float]]:
-    loader = mixed_training_loader(parts, SEQLEN, BATCH, RATIO_2D, batches + 1, seed=0)
+    loader = mixed_training_loader(
+        mixed_training_set(parts, SEQLEN, BATCH, RATIO_2D, batches + 1, seed=0)
+    )
     times, it = [], iter(loader)
     for _ in range(batches + 1):
         start = time.perf_counter()

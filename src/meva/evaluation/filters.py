@@ -32,6 +32,7 @@ from types import MappingProxyType
 import numpy as np
 import torch
 
+from meva.checks import checked_number
 from meva.geometry.rotations import (
     aa_to_quat,
     quat_fix_continuity,
@@ -86,26 +87,6 @@ def _from_quats(quats: torch.Tensor, form: str, like: Rotations) -> Rotations:
     return out.to(dtype=like.dtype, device=like.device)
 
 
-def _check_unit_interval(value: float, name: str, allow_zero: bool) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise TypeError(f"{name}: expected a float, got {type(value).__name__}")
-    low_ok = value >= 0 if allow_zero else value > 0
-    if not (low_ok and value <= 1):
-        raise ValueError(
-            f"{name}: expected a value in {'[0' if allow_zero else '(0'}, 1], got {value}"
-        )
-    return float(value)
-
-
-def _check_positive(value: float, name: str, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise TypeError(f"{name}: expected a float, got {type(value).__name__}")
-    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        sign = "≥ 0" if allow_zero else "> 0"
-        raise ValueError(f"{name}: expected a finite value {sign}, got {value}")
-    return float(value)
-
-
 @dataclass(frozen=True)
 class NoFilter:
     """The identity filter: returns its input unchanged (the same object)."""
@@ -138,7 +119,7 @@ class CausalSlerpFilter:
     ratio: float = 0.3
 
     def __post_init__(self) -> None:
-        _check_unit_interval(self.ratio, "causal_slerp.ratio", allow_zero=False)
+        checked_number(self.ratio, "causal_slerp.ratio", high=1.0)
 
     def __call__(self, rotations: Rotations) -> Rotations:
         """Filter (T, J, 3) axis-angle or (T, J, 3, 3) matrices; same form and type back."""
@@ -171,10 +152,10 @@ class OneEuroFilter:
     fps: float = 30.0
 
     def __post_init__(self) -> None:
-        _check_positive(self.min_cutoff, "one_euro.min_cutoff")
-        _check_positive(self.beta, "one_euro.beta", allow_zero=True)
-        _check_positive(self.d_cutoff, "one_euro.d_cutoff")
-        _check_positive(self.fps, "one_euro.fps")
+        checked_number(self.min_cutoff, "one_euro.min_cutoff")
+        checked_number(self.beta, "one_euro.beta", low_inclusive=True)
+        checked_number(self.d_cutoff, "one_euro.d_cutoff")
+        checked_number(self.fps, "one_euro.fps")
 
     def __call__(self, rotations: Rotations) -> Rotations:
         """Filter (T, J, 3) axis-angle or (T, J, 3, 3) matrices; same form and type back."""

@@ -262,6 +262,24 @@ def _check_min_frames(num_frames: int, need: int, what: str) -> None:
         raise ValueError(f"{what}: needs at least {need} frames, got {num_frames}")
 
 
+def _aligned_pair(
+    pred: ArrayLike, gt: ArrayLike, pelvis: Pelvis, need: int, what: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Prediction and ground truth, pelvis-aligned, with at least ``need`` frames."""
+    p, g = _as_pair(pred, gt)
+    p, g = align_by_pelvis(p, pelvis), align_by_pelvis(g, pelvis)
+    _check_min_frames(p.shape[0], need, what)
+    return p, g
+
+
+def _term_norms(diff: np.ndarray, vis: np.ndarray | None, span: int) -> np.ndarray:
+    """Per-term norms in mm of difference terms (N, J, 3), averaged over joints; a term over
+    ``span`` frames is NaN unless all of them are visible."""
+    values = np.linalg.norm(diff, axis=-1).mean(axis=-1) * _M_TO_MM
+    kept = _terms_kept(vis, values.shape[0], span)
+    return values if kept is None else np.where(kept, values, np.nan)
+
+
 def accel_per_frame(
     pred: ArrayLike, vis: ArrayLike | None = None, pelvis: Pelvis = "hips_midpoint"
 ) -> np.ndarray:
@@ -272,9 +290,7 @@ def accel_per_frame(
     """
     x = align_by_pelvis(_as_points(pred, "pred"), pelvis)
     _check_min_frames(x.shape[0], 3, "accel")
-    values = np.linalg.norm(_second_difference(x), axis=-1).mean(axis=-1) * _M_TO_MM
-    kept = _terms_kept(_as_vis(vis, x.shape[0]), values.shape[0], 3)
-    return values if kept is None else np.where(kept, values, np.nan)
+    return _term_norms(_second_difference(x), _as_vis(vis, x.shape[0]), 3)
 
 
 def accel(pred: ArrayLike, vis: ArrayLike | None = None, pelvis: Pelvis = "hips_midpoint") -> float:
@@ -293,13 +309,9 @@ def accel_error_per_frame(
     ‖Δ²pred_t − Δ²gt_t‖ averaged over joints, after pelvis alignment; terms whose three frames
     are not all visible are NaN (no wrap-around between the sequence's ends).
     """
-    p, g = _as_pair(pred, gt)
-    p, g = align_by_pelvis(p, pelvis), align_by_pelvis(g, pelvis)
-    _check_min_frames(p.shape[0], 3, "accel_error")
+    p, g = _aligned_pair(pred, gt, pelvis, 3, "accel_error")
     diff = _second_difference(p) - _second_difference(g)
-    values = np.linalg.norm(diff, axis=-1).mean(axis=-1) * _M_TO_MM
-    kept = _terms_kept(_as_vis(vis, p.shape[0]), values.shape[0], 3)
-    return values if kept is None else np.where(kept, values, np.nan)
+    return _term_norms(diff, _as_vis(vis, p.shape[0]), 3)
 
 
 def accel_error(
@@ -319,13 +331,9 @@ def velocity_error_per_frame(
     pelvis: Pelvis = "hips_midpoint",
 ) -> np.ndarray:
     """Per-term velocity error (T−1,) in mm/frame; term t spans frames t, t+1 (NaN if dropped)."""
-    p, g = _as_pair(pred, gt)
-    p, g = align_by_pelvis(p, pelvis), align_by_pelvis(g, pelvis)
-    _check_min_frames(p.shape[0], 2, "velocity_error")
+    p, g = _aligned_pair(pred, gt, pelvis, 2, "velocity_error")
     diff = np.diff(p, axis=0) - np.diff(g, axis=0)
-    values = np.linalg.norm(diff, axis=-1).mean(axis=-1) * _M_TO_MM
-    kept = _terms_kept(_as_vis(vis, p.shape[0]), values.shape[0], 2)
-    return values if kept is None else np.where(kept, values, np.nan)
+    return _term_norms(diff, _as_vis(vis, p.shape[0]), 2)
 
 
 def velocity_error(

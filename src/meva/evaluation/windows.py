@@ -34,6 +34,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from meva.checks import checked_int
+
 __all__ = ["SEAM_MODES", "WindowPiece", "WindowPlan", "plan_windows", "run_windowed"]
 
 log = logging.getLogger(__name__)
@@ -119,14 +121,6 @@ class WindowPlan:
         return tuple(f for f in out if 0 < f < self.num_frames)
 
 
-def _check_int(value: object, name: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise TypeError(f"{name}: expected an int, got {type(value).__name__}")
-    if value < minimum:
-        raise ValueError(f"{name}: expected an int ≥ {minimum}, got {value}")
-    return int(value)
-
-
 def _regular_starts(padded: int, window: int, stride: int) -> list[int]:
     return list(range(0, padded - window + 1, stride))
 
@@ -189,9 +183,9 @@ def plan_windows(num_frames: int, window: int, overlap: int = 0, seam: str = "no
     ``overlap`` O (frames shared by consecutive windows) must satisfy 0 ≤ O < W; it must be even
     for ``cut`` and is ignored by ``none`` (which has no overlap but the end-aligned last window).
     """
-    num_frames = _check_int(num_frames, "num_frames", 1)
-    window = _check_int(window, "window", 1)
-    overlap = _check_int(overlap, "overlap", 0)
+    num_frames = checked_int(num_frames, "num_frames", 1)
+    window = checked_int(window, "window", 1)
+    overlap = checked_int(overlap, "overlap", 0)
     if seam not in SEAM_MODES:
         raise ValueError(f"seam: expected one of {SEAM_MODES}, got {seam!r}")
     if overlap >= window:
@@ -309,7 +303,7 @@ def run_windowed(
     tensors (B, W, ...). At most ``chunk_size`` windows exist at once (bounded memory). The result
     has the structure of ``fn``'s output with leading length N. Runs under ``torch.no_grad()``.
     """
-    chunk_size = _check_int(chunk_size, "chunk_size", 1)
+    chunk_size = checked_int(chunk_size, "chunk_size", 1)
     named, inputs_are_dict = _as_input_dict(inputs)
     num_frames = _sequence_length(named)
     plan = plan_windows(num_frames, window, overlap, seam)

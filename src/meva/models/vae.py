@@ -48,6 +48,8 @@ import torch
 from torch import nn
 from torch.autograd.function import FunctionCtx, once_differentiable
 
+from meva.checks import checked_int
+
 __all__ = ["INITIAL_FRAME_MODES", "MotionVAE", "VAEOutput"]
 
 INITIAL_FRAME_MODES = ("given", "predicted")
@@ -335,8 +337,7 @@ def _mlp(in_dim: int, hidden: tuple[int, ...], activation: type[nn.Module]) -> n
 
 
 def _check_size(name: str, value: object, *, even: bool = False) -> int:
-    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-        raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+    value = checked_int(value, name)
     if even and value % 2:
         raise ValueError(f"{name}: expected an even size (split over two directions), got {value}")
     return value

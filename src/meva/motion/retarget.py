@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from meva.documents import read_document
 from meva.geometry.joints import SMPL_PARENTS
 from meva.motion.bvh import (
     BvhMotion,
@@ -146,14 +147,7 @@ def _mapping_hint() -> str:
 def load_conventions(mapping_file: str | os.PathLike) -> dict[str, Convention]:
     """Read every convention of a mapping JSON (the layout of ``smpl_joint_map.json``)."""
     path = Path(mapping_file)
-    if not path.is_file():
-        raise FileNotFoundError(f"mapping file not found: {path}")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{path}: not valid JSON ({err})") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a JSON object of conventions")
+    data = read_document(path, "json", missing="no such mapping file")
     listed = data.get("smpl_joints")
     if listed is not None and tuple(listed) != SMPL_MAP_NAMES:
         raise ValueError(

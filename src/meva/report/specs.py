@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+from meva.documents import read_document
 
 __all__ = [
     "FIGURES_FILE",
@@ -166,17 +166,9 @@ def table_spec_paths(specs_dir: Path) -> list[Path]:
 
 def _read_yaml(path: Path) -> dict[str, Any]:
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such spec file")
-    try:
-        document = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as error:
-        raise SpecError(f"{path.name}: not valid YAML: {error}") from error
-    if not isinstance(document, dict):
-        raise SpecError(
-            f"{path.name}: expected a mapping at the top, got {type(document).__name__}"
-        )
-    return document
+    return read_document(
+        path, "yaml", missing="no such spec file", label=path.name, error=SpecError
+    )
 
 
 class _Checker:

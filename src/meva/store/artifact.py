@@ -30,6 +30,7 @@ from typing import IO, Any
 
 import yaml
 
+from meva.documents import read_document
 from meva.store.atomic import atomic_write, is_temp_name
 from meva.store.keys import check_key, check_stage_name, to_plain
 from meva.store.provenance import sha256_file
@@ -173,13 +174,8 @@ class Artifact:
 
     def read_json(self, name: str) -> Any:
         """Read JSON file ``name``; a missing or malformed file raises naming it."""
-        path = self.file(name)
-        if not path.is_file():
-            raise FileNotFoundError(f"{path}: no such file in artifact {self.stage} {self.key}")
-        try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as error:
-            raise ValueError(f"{path}: not valid JSON: {error}") from error
+        missing = f"no such file in artifact {self.stage} {self.key}"
+        return read_document(self.file(name), "json", missing=missing, mapping=False)
 
     def write_config(self, config: Mapping[str, Any], upstream: Mapping[str, str]) -> Path:
         """Write ``config.yaml``: the resolved stage config, with its stage, key and upstream."""
@@ -194,15 +190,9 @@ class Artifact:
     def read_config(self) -> dict[str, Any]:
         """Read ``config.yaml`` back as ``{stage, key, upstream, config}``."""
         path = self.file(CONFIG_NAME)
-        if not path.is_file():
-            raise FileNotFoundError(f"{path}: no such file in artifact {self.stage} {self.key}")
-        try:
-            document = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except yaml.YAMLError as error:
-            raise ValueError(f"{path}: not valid YAML: {error}") from error
-        if not isinstance(document, dict) or not {"stage", "key", "upstream", "config"} <= set(
-            document
-        ):
+        missing = f"no such file in artifact {self.stage} {self.key}"
+        document = read_document(path, "yaml", missing=missing)
+        if not {"stage", "key", "upstream", "config"} <= set(document):
             raise ValueError(f"{path}: expected a mapping with stage, key, upstream and config")
         return document
 

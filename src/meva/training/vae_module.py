@@ -35,6 +35,7 @@ import lightning
 import torch
 
 from meva.models.vae import MotionVAE, VAEOutput
+from meva.training.lightning_hooks import TrainingHooks
 from meva.training.optim import adam_optimizer
 
 log = logging.getLogger(__name__)
@@ -152,7 +153,7 @@ class _Hyper:
     curriculum: tuple[CurriculumStage, ...] = field(default_factory=tuple)
 
 
-class VAELitModule(lightning.LightningModule):
+class VAELitModule(TrainingHooks, lightning.LightningModule):
     """Trains a :class:`MotionVAE` built from ``model`` (the ``vae.model`` config mapping).
 
     Batches are dicts with ``rot6d`` (B, T, 144) (:class:`meva.motion.windows.MotionWindows`).
@@ -261,12 +262,7 @@ class VAELitModule(lightning.LightningModule):
         self.log("loss", terms["loss"].detach(), prog_bar=True, on_step=True, logger=False)
         return terms["loss"]
 
-    def configure_gradient_clipping(
-        self,
-        optimizer: torch.optim.Optimizer,
-        gradient_clip_val: float | None = None,
-        gradient_clip_algorithm: str | None = None,
-    ) -> None:
+    def clip_recipe_gradients(self) -> None:
         """Clip the gradient norm to ``grad_clip_norm`` (part of the recipe, not a Trainer flag)."""
         norm = torch.nn.utils.clip_grad_norm_(self.parameters(), self.hyper.grad_clip_norm)
         if not torch.isfinite(norm):
@@ -291,16 +287,7 @@ class VAELitModule(lightning.LightningModule):
         interval = self.hyper.schedule.interval
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": interval}}
 
-    # -- checkpoints ----------------------------------------------------------------------------
-    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        """Store torch's RNG (z samples and crops draw from it) so a resume continues exactly."""
-        checkpoint["torch_rng_state"] = torch.get_rng_state()
-
-    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        state = checkpoint.get("torch_rng_state")
-        if state is not None:
-            torch.set_rng_state(state)
-
+    # -- checkpoints (torch's RNG state: TrainingHooks) ---------------------------------------
     def architecture(self) -> dict[str, Any]:
         """The architecture part of the model config (what a checkpoint must match)."""
         return {k: self.hparams["model"][k] for k in ARCH_KEYS if k in self.hparams["model"]}

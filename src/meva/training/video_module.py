@@ -41,6 +41,7 @@ from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
 from meva.evaluation.windows import run_windowed
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
+from meva.training.lightning_hooks import TrainingHooks
 from meva.training.optim import adam_optimizer
 from meva.training.video_losses import VideoLoss
 from meva.video.dataset import VideoSequence
@@ -153,7 +154,7 @@ def _lsgan_fake(scores: torch.Tensor) -> torch.Tensor:
     return scores.pow(2).mean()
 
 
-class VideoLitModule(lightning.LightningModule):
+class VideoLitModule(TrainingHooks, lightning.LightningModule):
     """Trains a video model (MEVA / VIBE); see the module docstring.
 
     Args: ``model`` (its ``forward(features, with_smpl24)`` returns the output dict; an optional
@@ -287,12 +288,7 @@ class VideoLitModule(lightning.LightningModule):
         opt_d.step()
         terms.update(disc_real=d_real.detach(), disc_fake=d_fake.detach())
 
-    def configure_gradient_clipping(
-        self,
-        optimizer: torch.optim.Optimizer,
-        gradient_clip_val: float | None = None,
-        gradient_clip_algorithm: str | None = None,
-    ) -> None:
+    def clip_recipe_gradients(self) -> None:
         """Clip the gradient norm to ``grad_clip_norm`` when set (part of the recipe)."""
         if self.grad_clip_norm is not None:
             norm = torch.nn.utils.clip_grad_norm_(self.generator_parameters(), self.grad_clip_norm)
@@ -338,13 +334,3 @@ class VideoLitModule(lightning.LightningModule):
             sched = self.lr_schedulers()
             sched.step(metrics["val/pa_mpjpe"])
         self._val_sequences = []
-
-    # ------------------------------------------------------------------ checkpoints
-    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        """Store torch's RNG (dropout draws from it) so a resumed run continues exactly."""
-        checkpoint["torch_rng_state"] = torch.get_rng_state()
-
-    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        state = checkpoint.get("torch_rng_state")
-        if state is not None:
-            torch.set_rng_state(state)

@@ -49,6 +49,7 @@ from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 from omegaconf import DictConfig
 from torch.utils.data import DataLoader, DistributedSampler, Sampler
 
+from meva.checks import checked_int
 from meva.evaluation.protocol import Protocol
 from meva.geometry.body import BodyModel, build_body_model
 from meva.geometry.rotations import aa_to_rotmat, rot6d_to_aa, rotmat_to_rot6d
@@ -336,9 +337,7 @@ def _trainer(cfg: DictConfig, out_dir: Path, training: Mapping[str, Any]) -> lig
 
 def _check_training(training: Mapping[str, Any]) -> None:
     for key in ("epochs", "iters_per_epoch", "batch_size", "val_every_n_epochs"):
-        value = training[key]
-        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-            raise ValueError(f"model.training.{key}: expected a positive integer, got {value!r}")
+        checked_int(training[key], f"model.training.{key}")
     if training["epochs"] % training["val_every_n_epochs"]:
         raise ValueError(
             f"model.training.epochs={training['epochs']} must be a multiple of "

@@ -419,22 +419,13 @@ def mixed_training_set(
 
 
 def mixed_training_loader(
-    parts: Sequence[VideoDatasetPart],
-    seqlen: int,
-    batch_size: int,
-    ratio_2d: float,
-    num_batches: int,
-    seed: int,
-    tail: bool = True,
-    num_workers: int = 0,
+    windows: tuple[WindowBatches, MixedBatchSampler], num_workers: int = 0
 ) -> DataLoader:
-    """A ``DataLoader`` of mixed 2D/3D batches (:func:`mixed_training_set`, numpy collate).
+    """A ``DataLoader`` over ``windows`` = :func:`mixed_training_set`'s result (numpy collate).
 
     Call ``loader.batch_sampler.set_epoch(epoch)`` for a new draw order each epoch.
     """
-    dataset, sampler = mixed_training_set(
-        parts, seqlen, batch_size, ratio_2d, num_batches, seed, tail
-    )
+    dataset, sampler = windows
     return DataLoader(
         dataset,
         batch_sampler=sampler,

@@ -27,7 +27,7 @@ import logging
 import math
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -293,6 +293,21 @@ def _load_weights(module: VAELitModule, out_dir: Path) -> Path | None:
     return None
 
 
+def _starting_point(
+    last: Path, resume: bool, vae: Mapping[str, Any]
+) -> tuple[str | None, str | None]:
+    """(checkpoint to resume, checkpoint to initialise from), each checked against the model
+    config, with the window curriculum; both None for training from scratch."""
+    model_cfg, train_cfg = vae["model"], vae["train"]
+    ckpt_path = str(last) if resume and last.is_file() else None
+    init_from = None if ckpt_path else train_cfg.get("init_from")
+    for path in (ckpt_path, init_from):
+        if path:
+            check_checkpoint_architecture(str(path), model_cfg)
+    parse_curriculum(train_cfg["window_curriculum"], int(model_cfg["window"]))
+    return ckpt_path, init_from
+
+
 def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any]:
     """Train and evaluate the motion VAE ``cfg`` describes; returns the metrics (see module doc).
 
@@ -310,12 +325,7 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
     started = time.perf_counter()
 
     last = out_dir / "last.ckpt"
-    ckpt_path = str(last) if resume and last.is_file() else None
-    init_from = None if ckpt_path else train_cfg.get("init_from")
-    for path in (ckpt_path, init_from):  # fail before any data is loaded
-        if path:
-            check_checkpoint_architecture(str(path), model_cfg)
-    parse_curriculum(train_cfg["window_curriculum"], window)
+    ckpt_path, init_from = _starting_point(last, resume, vae)  # fails before any data is loaded
 
     clips, train_clips, train_windows, val = _build_data(cfg, window, train_cfg, eval_cfg)
     module = _build_module(vae, train_windows, init_from)

@@ -56,6 +56,8 @@ from meva.geometry.rotations import aa_to_rotmat, rot6d_to_aa, rotmat_to_rot6d
 from meva.models.meva import MEVA
 from meva.models.vae import MotionVAE
 from meva.models.vibe import VIBE
+from meva.motion.corpus import load_corpus
+from meva.motion.windows import MotionWindows
 from meva.plain_config import plain
 from meva.store import atomic_write
 from meva.training.distributed import is_follower, writes_stage_files
@@ -278,9 +280,6 @@ class _VideoData(lightning.LightningDataModule):
 
 
 def _motion_windows(cfg: DictConfig, seqlen: int, epoch_size: int) -> Any:
-    from meva.motion.corpus import load_corpus
-    from meva.motion.windows import MotionWindows
-
     clips = load_corpus(plain(cfg.motion), "train", cfg.paths.get("cache_dir"))
     return MotionWindows(clips, window=seqlen, epoch_size=epoch_size, seed=int(cfg.seed))
 
@@ -345,6 +344,90 @@ def _check_training(training: Mapping[str, Any]) -> None:
         )
 
 
+def _lit_module(
+    cfg: DictConfig,
+    model_cfg: Mapping[str, Any],
+    train: Mapping[str, VideoDatasetPart],
+    feature_dim: int,
+    body: BodyModel,
+    vae: MotionVAE | None,
+) -> VideoLitModule:
+    """The video model (MEVA's VAE normalised on ``train`` when it is not pretrained, the mean
+    parameters set from ``train``) in its LightningModule with the recipe of ``model.training``."""
+    training = model_cfg["training"]
+    model = build_video_model(model_cfg, feature_dim, body, vae)
+    if isinstance(model, MEVA) and not model.pretrained_vae and model.vae.normalize:
+        _vae_normalization(model.vae, train, float(cfg.vae.train.normalize_min_std))
+    _set_means(model, training_mean_parameters(train, body))
+    loss_cfg = dict(model_cfg["loss"])
+    w_motion_disc = float(loss_cfg.pop("w_motion_disc", 0.5))
+    return VideoLitModule(
+        model=model, loss=VideoLoss(**loss_cfg),
+        protocol=validation_protocol(int(model_cfg["seqlen"])),
+        lr=training["lr"], weight_decay=training["weight_decay"],
+        lr_patience=training["lr_patience"], lr_factor=training["lr_factor"],
+        grad_clip_norm=training["grad_clip_norm"], eval_chunk_size=training["eval_chunk_size"],
+        val_every_n_epochs=training["val_every_n_epochs"], w_motion_disc=w_motion_disc,
+        disc_lr=training.get("disc_lr", 1e-4),
+        disc_weight_decay=training.get("disc_weight_decay", 1e-4),
+    )  # fmt: skip
+
+
+def _video_data(
+    cfg: DictConfig,
+    module: VideoLitModule,
+    train: Mapping[str, VideoDatasetPart],
+    val_sequences: list[VideoSequence],
+    training: Mapping[str, Any],
+    seqlen: int,
+) -> _VideoData:
+    """The training and validation data; the motion windows of the discriminator, if any."""
+    motion = None
+    if module.discriminator is not None:
+        motion = _motion_windows(cfg, seqlen, training["iters_per_epoch"] * training["batch_size"])
+    return _VideoData(train, val_sequences, seqlen, training["batch_size"],
+                      float(cfg.video.data_2d_ratio), training["iters_per_epoch"], int(cfg.seed),
+                      bool(cfg.video.get("tail_window", True)), training["num_workers"],
+                      motion)  # fmt: skip
+
+
+def _fit(
+    trainer: lightning.Trainer, module: VideoLitModule, data: _VideoData, ckpt_path: str | None
+) -> None:
+    with warnings.catch_warnings():
+        # A pretrained VAE is frozen in eval mode on purpose (MEVA.train keeps it there).
+        warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
+        # Every DDP rank validates on all sequences, so the epoch values need no sync_dist.
+        warnings.filterwarnings("ignore", message=r"It is recommended to use `self.log\(.*sync_")
+        trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
+
+
+def _export_selected(
+    cfg: DictConfig,
+    out_dir: Path,
+    module: VideoLitModule,
+    model_cfg: Mapping[str, Any],
+    val_sequences: list[VideoSequence],
+    vae_cfg: Mapping[str, Any] | None,
+    feature_dim: int,
+) -> tuple[str, dict[str, Any]]:
+    """Load the selected checkpoint (best, else last), validate it and write ``MODEL_FILE``;
+    returns what was selected and its validation result."""
+    training, seqlen = model_cfg["training"], int(model_cfg["seqlen"])
+    best, last = out_dir / "checkpoints" / "best.ckpt", out_dir / "checkpoints" / "last.ckpt"
+    chosen = best if best.is_file() else last
+    if not chosen.is_file():
+        raise RuntimeError(f"video stage: training wrote no checkpoint under {out_dir}")
+    state = torch.load(chosen, map_location="cpu", weights_only=True)
+    module.load_state_dict(state["state_dict"])
+    selected = f"checkpoints/{chosen.name} (epoch {state['epoch']})"
+    val = evaluate_sequences(module.model, val_sequences, validation_protocol(seqlen),
+                             training["eval_chunk_size"])  # fmt: skip
+    save_video_model(out_dir / MODEL_FILE, module.model, model_cfg, vae_cfg, plain(cfg.body),
+                     feature_dim, selected, val["metrics"])  # fmt: skip
+    return selected, val
+
+
 def run_video_stage(
     cfg: DictConfig, out_dir: str | Path, resume: bool, vae_checkpoint: str | Path | None
 ) -> dict[str, Any]:
@@ -359,8 +442,7 @@ def run_video_stage(
         out_dir.mkdir(parents=True, exist_ok=True)
     model_cfg = plain(cfg.model)
     check_model_config(model_cfg)
-    training = model_cfg["training"]
-    seqlen = int(model_cfg["seqlen"])
+    training, seqlen = model_cfg["training"], int(model_cfg["seqlen"])
     _check_training(training)
     lightning.seed_everything(int(cfg.seed), workers=True, verbose=False)
     started = time.perf_counter()
@@ -370,44 +452,19 @@ def run_video_stage(
     splits = {split: video_split(cfg, split) for split in ("train", "val")}
     feature_dim = _feature_dim(splits)
     val_sequences = [s for s in _sequences(splits["val"]) if s.has_3d]
-    model = build_video_model(model_cfg, feature_dim, body, vae)
-    if isinstance(model, MEVA) and not model.pretrained_vae and model.vae.normalize:
-        _vae_normalization(model.vae, splits["train"], float(cfg.vae.train.normalize_min_std))
-    _set_means(model, training_mean_parameters(splits["train"], body))
-    loss_cfg = dict(model_cfg["loss"])
-    w_motion_disc = float(loss_cfg.pop("w_motion_disc", 0.5))
-    module = VideoLitModule(
-        model=model, loss=VideoLoss(**loss_cfg), protocol=validation_protocol(seqlen),
-        lr=training["lr"], weight_decay=training["weight_decay"],
-        lr_patience=training["lr_patience"], lr_factor=training["lr_factor"],
-        grad_clip_norm=training["grad_clip_norm"], eval_chunk_size=training["eval_chunk_size"],
-        val_every_n_epochs=training["val_every_n_epochs"], w_motion_disc=w_motion_disc,
-        disc_lr=training.get("disc_lr", 1e-4),
-        disc_weight_decay=training.get("disc_weight_decay", 1e-4),
-    )  # fmt: skip
-    motion = None
-    if module.discriminator is not None:
-        motion = _motion_windows(cfg, seqlen, training["iters_per_epoch"] * training["batch_size"])
-    data = _VideoData(splits["train"], val_sequences, seqlen, training["batch_size"],
-                      float(cfg.video.data_2d_ratio), training["iters_per_epoch"], int(cfg.seed),
-                      bool(cfg.video.get("tail_window", True)), training["num_workers"],
-                      motion)  # fmt: skip
+    module = _lit_module(cfg, model_cfg, splits["train"], feature_dim, body, vae)
+    data = _video_data(cfg, module, splits["train"], val_sequences, training, seqlen)
     trainer = _trainer(cfg, out_dir, training)
     last = out_dir / "checkpoints" / "last.ckpt"
     ckpt_path = str(last) if resume and last.is_file() else None
     trainable = sum(p.numel() for p in module.generator_parameters())
     log.info("Video model <model=%s> %s: %.2f M trainable parameters, %d-d features, windows of "
              "%d, %d epochs x %d iterations x %d windows, %s", model_cfg["name"],
-             type(model).__name__, trainable / 1e6, feature_dim, seqlen, training["epochs"],
-             training["iters_per_epoch"], training["batch_size"],
+             type(module.model).__name__, trainable / 1e6, feature_dim, seqlen,
+             training["epochs"], training["iters_per_epoch"], training["batch_size"],
              "resuming from last.ckpt" if ckpt_path else "from scratch")  # fmt: skip
     data_seconds = time.perf_counter() - started
-    with warnings.catch_warnings():
-        # A pretrained VAE is frozen in eval mode on purpose (MEVA.train keeps it there).
-        warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
-        # Every DDP rank validates on all sequences, so the epoch values need no sync_dist.
-        warnings.filterwarnings("ignore", message=r"It is recommended to use `self.log\(.*sync_")
-        trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
+    _fit(trainer, module, data, ckpt_path)
     train_seconds = time.perf_counter() - started - data_seconds
     if not writes_stage_files(trainer):
         log.info("Video training done on rank %d after %d steps; rank 0 evaluates the selected "
@@ -415,33 +472,18 @@ def run_video_stage(
                  MODEL_FILE)  # fmt: skip
         return {"global_step": int(trainer.global_step), "train_seconds": train_seconds}
 
-    best = out_dir / "checkpoints" / "best.ckpt"
-    chosen = best if best.is_file() else last
-    if not chosen.is_file():
-        raise RuntimeError(f"video stage: training wrote no checkpoint under {out_dir}")
-    state = torch.load(chosen, map_location="cpu", weights_only=True)
-    module.load_state_dict(state["state_dict"])
-    selected = f"checkpoints/{chosen.name} (epoch {state['epoch']})"
-    val = evaluate_sequences(model, val_sequences, validation_protocol(seqlen),
-                             training["eval_chunk_size"])  # fmt: skip
-    save_video_model(out_dir / MODEL_FILE, model, model_cfg, vae_cfg, plain(cfg.body),
-                     feature_dim, selected, val["metrics"])  # fmt: skip
+    selected, val = _export_selected(cfg, out_dir, module, model_cfg, val_sequences, vae_cfg,
+                                     feature_dim)  # fmt: skip
     frames = module.batches_this_session * training["batch_size"] * seqlen * trainer.world_size
     metrics = {
-        "model": model_cfg["name"],
-        "selected": selected,
-        "checkpoint": MODEL_FILE,
-        "val": val["metrics"],
-        "val_card": val["card"],
-        "global_step": int(trainer.global_step),
-        "epochs": int(trainer.current_epoch),
-        "trainable_parameters": int(trainable),
-        "feature_dim": int(feature_dim),
-        "data_seconds": data_seconds,
-        "train_seconds": train_seconds,
+        "model": model_cfg["name"], "selected": selected, "checkpoint": MODEL_FILE,
+        "val": val["metrics"], "val_card": val["card"],
+        "global_step": int(trainer.global_step), "epochs": int(trainer.current_epoch),
+        "trainable_parameters": int(trainable), "feature_dim": int(feature_dim),
+        "data_seconds": data_seconds, "train_seconds": train_seconds,
         "train_frames_per_s": frames / train_seconds if train_seconds > 0 else float("nan"),
         "optimized_metric": val["metrics"]["pa_mpjpe"],
-    }
+    }  # fmt: skip
     with atomic_write(out_dir / "metrics.json", "w") as stream:
         stream.write(json.dumps(metrics, indent=2))
     log.info("Video stage done: selected %s, validation MPJPE %.1f / PA-MPJPE %.1f / ACC-ERR "

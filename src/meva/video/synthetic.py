@@ -42,7 +42,7 @@ import zlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -163,6 +163,80 @@ def _placement(rng: np.random.Generator, cam: CameraRanges) -> CameraPlacement:
     )
 
 
+class _Filmed(NamedTuple):
+    """One clip seen by the camera: camera-frame pose, translation, joints and their image."""
+
+    pose: np.ndarray  # (T, 24, 3) axis-angle, camera-frame root
+    trans: np.ndarray  # (T, 3)
+    joints24: np.ndarray  # (T, 24, 3)
+    joints14: np.ndarray  # (T, 14, 3)
+    bbox: np.ndarray  # (T, 4)
+    kp_norm: np.ndarray  # (T, 14, 2) crop-normalised keypoints
+
+
+def _film(
+    pose: np.ndarray,
+    trans: np.ndarray,
+    betas: np.ndarray,
+    fps: float,
+    camera: CameraRanges,
+    body: BodyModel,
+    bbox_scale: float,
+    rng: np.random.Generator,
+) -> _Filmed:
+    """Place a camera (one draw from ``rng``), move the body into its frame and project it."""
+    betas_t = torch.as_tensor(betas, dtype=torch.float32)
+    with torch.no_grad():
+        pose_w, trans_w = torch.from_numpy(pose).float(), torch.from_numpy(trans).float()
+        pelvis_world = body.joints(pose_w, betas_t, trans_w)[:, 0].double().numpy()
+        rest_pelvis = body.rest_joints(betas_t)[0].double().numpy()
+    intrinsics = CameraIntrinsics(camera.focal_px, *camera.image_size)
+    track = camera_track(_placement(rng, camera), pelvis_world, fps, intrinsics)
+    root_cam, trans_cam = smpl_to_camera(
+        pose[:, 0], trans, rest_pelvis, track.rotation, track.translation
+    )
+    pose_cam = pose.copy()
+    pose_cam[:, 0] = root_cam
+    pose_t = torch.from_numpy(pose_cam).float()
+    trans_t = torch.from_numpy(trans_cam).float()
+    with torch.no_grad():
+        joints24 = body.joints(pose_t, betas_t, trans_t).double().numpy()
+        joints14 = body.common14(pose_t, betas_t, trans_t).double().numpy()
+    pixels = project_points(joints14, intrinsics)
+    bbox = bbox_from_keypoints(pixels, scale=bbox_scale)
+    return _Filmed(pose_cam, trans_cam, joints24, joints14, bbox, normalize_to_crop(pixels, bbox))
+
+
+def _features(
+    filmed: _Filmed, flavour: Flavour, backbone: FrozenBackbone, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """The corrupted evidence through the frozen backbone: (features (T, D), occluded (T, 14))."""
+    noise, T = flavour.noise, filmed.pose.shape[0]
+    pose_evidence = aa_to_rot6d(torch.from_numpy(filmed.pose)).numpy().reshape(T, 144)
+    pose_evidence += noise.pose * rng.standard_normal(pose_evidence.shape)
+    kp_evidence = filmed.kp_norm + noise.keypoints * rng.standard_normal(filmed.kp_norm.shape)
+    occluded = _occlude(rng, flavour.occlusion, pose_evidence, kp_evidence)
+    appearance = flavour.appearance_strength * rng.standard_normal(backbone.appearance_dim)
+    features = backbone(pose_evidence, kp_evidence, appearance)
+    features += (noise.feature * rng.standard_normal(features.shape)).astype(np.float32)
+    return features, occluded
+
+
+def _keypoints(
+    filmed: _Filmed, occluded: np.ndarray, kind: str, detector_noise: float,
+    rng: np.random.Generator,
+) -> np.ndarray:  # fmt: skip
+    """(T, 14, 3) keypoint labels: the true ones with confidence 1 for 3D sequences, detector-like
+    ones (noisy, random confidence, 0 where occluded) for 2D-only sequences."""
+    kp_norm = filmed.kp_norm
+    T = kp_norm.shape[0]
+    if kind == "3d":
+        return np.concatenate([kp_norm, np.ones((T, NUM_KEYPOINTS, 1))], axis=2)
+    detected = kp_norm + detector_noise * rng.standard_normal(kp_norm.shape)
+    confidence = rng.uniform(*_DETECTOR_CONFIDENCE, size=(T, NUM_KEYPOINTS, 1))
+    return np.concatenate([detected, np.where(occluded[..., None], 0.0, confidence)], axis=2)
+
+
 def film_clip(
     clip: MotionClip,
     start: int,
@@ -179,7 +253,8 @@ def film_clip(
 
     Keys: ``features`` (T, D), ``kp2d`` (T, 14, 3), ``bbox`` (T, 4), ``occluded`` (T, 14) and,
     for ``kind == "3d"``, ``joints3d`` (T, 14, 3), ``joints3d_smpl24`` (T, 24, 3), ``pose``
-    (T, 72), ``betas`` (T, 10), ``trans`` (T, 3) — all camera frame, float32.
+    (T, 72), ``betas`` (T, 10), ``trans`` (T, 3) — all camera frame, float32. ``rng`` draws, in
+    order, the camera, the evidence noise, occlusion and appearance, then the detector noise.
     """
     if not 0 <= start < start + num_frames <= clip.num_frames:
         raise ValueError(
@@ -189,67 +264,24 @@ def film_clip(
     T = num_frames
     pose = clip.poses[start : start + T].astype(np.float64)
     trans = clip.trans[start : start + T].astype(np.float64)
-    betas_t = torch.as_tensor(betas, dtype=torch.float32)
-    with torch.no_grad():
-        pelvis_world = (
-            body.joints(torch.from_numpy(pose).float(), betas_t, torch.from_numpy(trans).float())[
-                :, 0
-            ]
-            .double()
-            .numpy()
-        )
-        rest_pelvis = body.rest_joints(betas_t)[0].double().numpy()
-    cam = flavour.camera
-    intrinsics = CameraIntrinsics(cam.focal_px, *cam.image_size)
-    track = camera_track(_placement(rng, cam), pelvis_world, clip.fps, intrinsics)
-    root_cam, trans_cam = smpl_to_camera(
-        pose[:, 0], trans, rest_pelvis, track.rotation, track.translation
-    )
-    pose_cam = pose.copy()
-    pose_cam[:, 0] = root_cam
-    pose_t = torch.from_numpy(pose_cam).float()
-    trans_t = torch.from_numpy(trans_cam).float()
-    with torch.no_grad():
-        joints24 = body.joints(pose_t, betas_t, trans_t).double().numpy()
-        joints14 = body.common14(pose_t, betas_t, trans_t).double().numpy()
-    pixels = project_points(joints14, intrinsics)
-    bbox = bbox_from_keypoints(pixels, scale=bbox_scale)
-    kp_norm = normalize_to_crop(pixels, bbox)
-
-    noise = flavour.noise
-    pose_evidence = aa_to_rot6d(torch.from_numpy(pose_cam)).numpy().reshape(T, 144)
-    pose_evidence += noise.pose * rng.standard_normal(pose_evidence.shape)
-    kp_evidence = kp_norm + noise.keypoints * rng.standard_normal(kp_norm.shape)
-    occluded = _occlude(rng, flavour.occlusion, pose_evidence, kp_evidence)
-    appearance = flavour.appearance_strength * rng.standard_normal(backbone.appearance_dim)
-    features = backbone(pose_evidence, kp_evidence, appearance)
-    features += (noise.feature * rng.standard_normal(features.shape)).astype(np.float32)
-
-    if kind == "3d":
-        kp2d = np.concatenate([kp_norm, np.ones((T, NUM_KEYPOINTS, 1))], axis=2)
-    else:
-        detected = kp_norm + noise.detector * rng.standard_normal(kp_norm.shape)
-        confidence = rng.uniform(*_DETECTOR_CONFIDENCE, size=(T, NUM_KEYPOINTS, 1))
-        kp2d = np.concatenate([detected, np.where(occluded[..., None], 0.0, confidence)], axis=2)
+    filmed = _film(pose, trans, betas, clip.fps, flavour.camera, body, bbox_scale, rng)
+    features, occluded = _features(filmed, flavour, backbone, rng)
+    kp2d = _keypoints(filmed, occluded, kind, flavour.noise.detector, rng)
     out = {
         "features": features.astype(np.float32),
         "kp2d": kp2d.astype(np.float32),
-        "bbox": bbox.astype(np.float32),
+        "bbox": filmed.bbox.astype(np.float32),
         "occluded": occluded,
     }
     if kind == "3d":
         out.update(
-            joints3d=joints14.astype(np.float32),
-            joints3d_smpl24=joints24.astype(np.float32),
-            pose=pose_cam.reshape(T, 72).astype(np.float32),
+            joints3d=filmed.joints14.astype(np.float32),
+            joints3d_smpl24=filmed.joints24.astype(np.float32),
+            pose=filmed.pose.reshape(T, 72).astype(np.float32),
             betas=np.tile(np.asarray(betas, dtype=np.float32), (T, 1)),
-            trans=trans_cam.astype(np.float32),
+            trans=filmed.trans.astype(np.float32),
         )
     return out
-
-
-# ----------------------------------------------------------------------------------------------
-# Splits, cache
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ rotation, the nearest valid frame's camera is used so the clip stays finite.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -106,25 +107,15 @@ def _repair_cameras(cam: np.ndarray, valid: np.ndarray, path: Path) -> np.ndarra
     return cam[nearest]
 
 
-def read_3dpw_sequence(
-    path: str | Path, body: BodyModel | None = None, frame: str = "camera"
-) -> list[ThreeDPWPerson]:
-    """Read one 3DPW sequence pickle into per-person clips (see the module docstring).
-
-    ``frame``: ``"camera"`` (root orientation and translation in the camera) or ``"world"``
-    (3DPW's own world frame, unchanged). ``body`` supplies the rest pelvis for the camera-frame
-    translation (default: the built-in body).
-    """
-    path = Path(path)
-    if frame not in ("camera", "world"):
-        raise ValueError(f"frame: expected 'camera' or 'world', got {frame!r}")
+def _load_sequence(path: Path) -> tuple[dict, int, np.ndarray, np.ndarray, np.ndarray | None]:
+    """The checked pickle: (data, number of people, cam_poses (N, 4, 4), frame ids (N,),
+    intrinsics (3, 3) or None)."""
     data = load_pickled(path)
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a dict, got {type(data).__name__}")
     missing = [k for k in _REQUIRED if k not in data]
     if missing:
         raise ValueError(f"{path}: missing key(s) {missing} (has {sorted(data)})")
-    sequence = str(data.get("sequence", path.stem))
     people = len(data["poses"]) if isinstance(data["poses"], list | tuple) else -1
     if people < 1:
         raise ValueError(f"{path}: key 'poses' must be a non-empty list of (N, 72) arrays")
@@ -140,63 +131,83 @@ def read_3dpw_sequence(
         if "cam_intrinsics" in data
         else None
     )
+    return data, people, cam_poses, frame_ids, intrinsics
+
+
+def _person_arrays(
+    per: Mapping[str, list], p: int, path: Path, N: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Person ``p``'s checked (poses (N, 72), trans (N, 3), campose_valid (N,), betas (10,))."""
+    where = f"key {{!r}}[{p}]"
+    poses = _array(per["poses"][p], path, where.format("poses"), (N, 72))
+    trans = _array(per["trans"][p], path, where.format("trans"), (N, 3))
+    valid = np.asarray(per["campose_valid"][p]).reshape(-1).astype(bool)
+    if valid.shape != (N,):
+        raise ValueError(
+            f"{path}: {where.format('campose_valid')} must have {N} entries, got {valid.shape}"
+        )
+    betas_all = _array(per["betas"][p], path, where.format("betas"), (-1,))
+    if betas_all.shape[0] < 10:
+        raise ValueError(
+            f"{path}: {where.format('betas')} needs ≥ 10 values, got {betas_all.shape}"
+        )
+    betas = betas_all[:10]
+    for key, value in (("poses", poses), ("trans", trans), ("betas", betas)):
+        if not np.isfinite(value).all():
+            raise ValueError(f"{path}: {where.format(key)} contains NaN or infinite values")
+    return poses, trans, valid, betas
+
+
+def _to_camera(
+    pose_aa: np.ndarray, trans: np.ndarray, betas: np.ndarray, cams: np.ndarray, body: BodyModel
+) -> tuple[np.ndarray, np.ndarray]:
+    """Root orientation and SMPL translation moved from 3DPW's world frame into the camera's."""
+    with torch.no_grad():
+        rest = body.rest_joints(torch.as_tensor(betas, dtype=body.v_template.dtype))
+    root, trans = smpl_to_camera(
+        pose_aa[:, 0], trans, rest[0].double().numpy(), cams[:, :3, :3], cams[:, :3, 3]
+    )
+    pose_aa = pose_aa.copy()
+    pose_aa[:, 0] = root
+    return pose_aa, trans
+
+
+def read_3dpw_sequence(
+    path: str | Path, body: BodyModel | None = None, frame: str = "camera"
+) -> list[ThreeDPWPerson]:
+    """Read one 3DPW sequence pickle into per-person clips (see the module docstring).
+
+    ``frame``: ``"camera"`` (root orientation and translation in the camera) or ``"world"``
+    (3DPW's own world frame, unchanged). ``body`` supplies the rest pelvis for the camera-frame
+    translation (default: the built-in body).
+    """
+    path = Path(path)
+    if frame not in ("camera", "world"):
+        raise ValueError(f"frame: expected 'camera' or 'world', got {frame!r}")
+    data, people, cam_poses, frame_ids, intrinsics = _load_sequence(path)
+    N = cam_poses.shape[0]
+    sequence = str(data.get("sequence", path.stem))
     per = {k: _per_person(data, k, path, people) for k in _REQUIRED if k != "cam_poses"}
     poses2d = _per_person(data, "poses2d", path, people) if "poses2d" in data else None
     genders = data.get("genders", [""] * people)
     body = body if body is not None else BodyModel.builtin()
     out = []
     for p in range(people):
-        where = f"key {{!r}}[{p}]"
-        poses = _array(per["poses"][p], path, where.format("poses"), (N, 72))
-        trans = _array(per["trans"][p], path, where.format("trans"), (N, 3))
-        valid = np.asarray(per["campose_valid"][p]).reshape(-1).astype(bool)
-        if valid.shape != (N,):
-            raise ValueError(
-                f"{path}: {where.format('campose_valid')} must have {N} entries, got {valid.shape}"
-            )
-        betas_all = _array(per["betas"][p], path, where.format("betas"), (-1,))
-        if betas_all.shape[0] < 10:
-            raise ValueError(
-                f"{path}: {where.format('betas')} needs ≥ 10 values, got {betas_all.shape}"
-            )
-        betas = betas_all[:10]
-        for key, value in (("poses", poses), ("trans", trans), ("betas", betas)):
-            if not np.isfinite(value).all():
-                raise ValueError(f"{path}: {where.format(key)} contains NaN or infinite values")
+        poses, trans, valid, betas = _person_arrays(per, p, path, N)
         cams = _repair_cameras(cam_poses, valid, path)
         pose_aa = poses.reshape(N, 24, 3).copy()
         if frame == "camera":
-            with torch.no_grad():
-                rest = body.rest_joints(torch.as_tensor(betas, dtype=body.v_template.dtype))
-            root, trans = smpl_to_camera(
-                pose_aa[:, 0], trans, rest[0].double().numpy(), cams[:, :3, :3], cams[:, :3, 3]
-            )
-            pose_aa[:, 0] = root
+            pose_aa, trans = _to_camera(pose_aa, trans, betas, cams, body)
         kp = None
         if poses2d is not None:
-            kp = _array(poses2d[p], path, where.format("poses2d"), (N, 3, 18)).transpose(0, 2, 1)
+            kp = _array(poses2d[p], path, f"key 'poses2d'[{p}]", (N, 3, 18)).transpose(0, 2, 1)
         name = f"{sequence}_{p}"
-        clip = MotionClip(
-            poses=pose_aa,
-            trans=trans,
-            fps=THREEDPW_FPS,
-            source="3dpw",
-            subject=name,
-            name=name,
-            betas=betas,
-        )
+        clip = MotionClip(poses=pose_aa, trans=trans, fps=THREEDPW_FPS, source="3dpw",
+                          subject=name, name=name, betas=betas)  # fmt: skip
         gender = genders[p] if isinstance(genders, list | tuple) and p < len(genders) else ""
-        out.append(
-            ThreeDPWPerson(
-                clip=clip,
-                valid=valid,
-                frame_ids=frame_ids,
-                cam_poses=cam_poses,
-                intrinsics=intrinsics,
-                keypoints2d=kp,
-                gender=str(gender),
-            )
-        )
+        out.append(ThreeDPWPerson(clip=clip, valid=valid, frame_ids=frame_ids,
+                                  cam_poses=cam_poses, intrinsics=intrinsics, keypoints2d=kp,
+                                  gender=str(gender)))  # fmt: skip
     return out
 
 

@@ -104,6 +104,17 @@ def _bone_lengths(joints: torch.Tensor) -> torch.Tensor:
     return (joints[..., child, :] - joints[..., parent, :]).norm(dim=-1)
 
 
+def _log_joint_ranges(rest_bones: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> None:
+    """One line per joint: its bone length and its min / max position in the pelvis frame."""
+    log.info("Joint positions in the pelvis frame over all frames (x left, y up, z forward):")
+    log.info("%-11s %7s   %-26s %-26s", "joint", "bone m", "min x y z (m)", "max x y z (m)")
+    for j, name in enumerate(SMPL24_NAMES):
+        bone = f"{float(rest_bones[j - 1]):.3f}" if j else "-"
+        lo = " ".join(f"{v:+.3f}" for v in low[j].tolist())
+        hi = " ".join(f"{v:+.3f}" for v in high[j].tolist())
+        log.info("%-11s %7s   %-26s %-26s", name, bone, lo, hi)
+
+
 def body_demo(cfg: DictConfig) -> dict:
     """Build ``cfg.body``, pose ``cfg.body_demo.frames`` random poses, log and return statistics."""
     body = build_body_model(**plain(cfg.body))
@@ -136,13 +147,7 @@ def body_demo(cfg: DictConfig) -> dict:
         "Bone lengths invariant to pose: max |posed - rest| = %.2e m over %d frames",
         deviation, frames,
     )  # fmt: skip
-    log.info("Joint positions in the pelvis frame over all frames (x left, y up, z forward):")
-    log.info("%-11s %7s   %-26s %-26s", "joint", "bone m", "min x y z (m)", "max x y z (m)")
-    for j, name in enumerate(SMPL24_NAMES):
-        bone = f"{float(rest_bones[j - 1]):.3f}" if j else "-"
-        lo = " ".join(f"{v:+.3f}" for v in low[j].tolist())
-        hi = " ".join(f"{v:+.3f}" for v in high[j].tolist())
-        log.info("%-11s %7s   %-26s %-26s", name, bone, lo, hi)
+    _log_joint_ranges(rest_bones, low, high)
     log.info("Lowest mesh point over the skinned frames: %.3f m (pelvis at 0)", lowest_vertex)
     return {
         "source": body.source,

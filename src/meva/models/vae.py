@@ -41,6 +41,7 @@ against the original's per-step style).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
@@ -343,6 +344,25 @@ def _check_size(name: str, value: object, *, even: bool = False) -> int:
     return value
 
 
+def _check_modes(
+    initial_frame: str, decoder_initial_hidden: str, decoder_time_periods: Sequence[float]
+) -> None:
+    if initial_frame not in INITIAL_FRAME_MODES:
+        raise ValueError(
+            f"initial_frame: expected one of {INITIAL_FRAME_MODES}, got {initial_frame!r}"
+        )
+    if decoder_initial_hidden not in INITIAL_HIDDEN_MODES:
+        raise ValueError(
+            f"decoder_initial_hidden: expected one of {INITIAL_HIDDEN_MODES}, "
+            f"got {decoder_initial_hidden!r}"
+        )
+    if any(not float(p) > 0 for p in decoder_time_periods):
+        raise ValueError(
+            f"decoder_time_periods: expected positive periods in frames, got "
+            f"{list(decoder_time_periods)}"
+        )
+
+
 @dataclass(frozen=True)
 class VAEOutput:
     """What :meth:`MotionVAE.forward` returns: ``recon`` (B, T, P) raw 6D, ``mu`` and
@@ -393,15 +413,7 @@ class MotionVAE(nn.Module):
         decoder_time_periods: tuple[float, ...] | list[float] = (),
     ) -> None:
         super().__init__()
-        if initial_frame not in INITIAL_FRAME_MODES:
-            raise ValueError(
-                f"initial_frame: expected one of {INITIAL_FRAME_MODES}, got {initial_frame!r}"
-            )
-        if decoder_initial_hidden not in INITIAL_HIDDEN_MODES:
-            raise ValueError(
-                f"decoder_initial_hidden: expected one of {INITIAL_HIDDEN_MODES}, "
-                f"got {decoder_initial_hidden!r}"
-            )
+        _check_modes(initial_frame, decoder_initial_hidden, decoder_time_periods)
         mlp_hidden = tuple(_check_size("mlp_hidden[]", w) for w in mlp_hidden)
         init_mlp_hidden = tuple(_check_size("init_mlp_hidden[]", w) for w in init_mlp_hidden)
         if not mlp_hidden:
@@ -414,11 +426,6 @@ class MotionVAE(nn.Module):
         self.normalize = bool(normalize)
         self.decoder_initial_hidden = decoder_initial_hidden
         self.decoder_time_periods = tuple(float(p) for p in decoder_time_periods)
-        if any(not p > 0 for p in self.decoder_time_periods):
-            raise ValueError(
-                f"decoder_time_periods: expected positive periods in frames, got "
-                f"{list(decoder_time_periods)}"
-            )
         enc = _check_size("encoder_hidden", encoder_hidden, even=True)
         dec = _check_size("decoder_hidden", decoder_hidden)
 

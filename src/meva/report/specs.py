@@ -15,6 +15,7 @@ A table spec (one file per table, the file's stem is the table's name) names:
   reference row, no paper values), ``reported_only: true`` (a cited method: paper values only);
 - ``config_columns``: optional mapping column header → dotted config path shown per row.
 
+``ablations/claims.yaml`` holds the paper's claims (:mod:`meva.report.claims`).
 ``ablations/figures.yaml`` holds ``figures``: ``id``, ``kind``, ``title``, ``caption``, ``test_set``
 (as a dataset's ``ours``), ``seed``, ``rows`` (as table rows, without paper values), ``joint``.
 
@@ -36,6 +37,7 @@ from typing import Any
 import yaml
 
 __all__ = [
+    "CLAIMS_FILE",
     "FIGURES_FILE",
     "DatasetSpec",
     "FigureSpec",
@@ -50,6 +52,7 @@ __all__ = [
 ]
 
 FIGURES_FILE = "figures.yaml"
+CLAIMS_FILE = "claims.yaml"  # read by meva.report.claims
 STAGES = ("vae", "eval")
 _ID = re.compile(r"[a-z0-9][a-z0-9_]*")
 _TABLE_KEYS = {"title", "caption", "stage", "seeds", "metrics", "datasets", "rows",
@@ -155,12 +158,12 @@ class FigureSpec:
 
 
 def table_spec_paths(specs_dir: Path) -> list[Path]:
-    """Every table spec in ``specs_dir`` (``*.yaml`` except ``figures.yaml``): the paper's tables
-    by name, then the supplementary ones (``supp_*``)."""
+    """Every table spec in ``specs_dir`` (``*.yaml`` except ``figures.yaml`` and
+    ``claims.yaml``): the paper's tables by name, then the supplementary ones (``supp_*``)."""
     specs_dir = Path(specs_dir)
     if not specs_dir.is_dir():
         raise FileNotFoundError(f"{specs_dir}: no such folder of table specs (ablations/)")
-    paths = [p for p in specs_dir.glob("*.yaml") if p.name != FIGURES_FILE]
+    paths = [p for p in specs_dir.glob("*.yaml") if p.name not in (FIGURES_FILE, CLAIMS_FILE)]
     return sorted(paths, key=lambda p: (p.stem.startswith("supp_"), p.stem))
 
 

@@ -1,8 +1,9 @@
 """Rebuild the paper's tables and figures from the run store: ``python src/report.py [key=value]``.
 
 Reads every spec in ``ablations/``, composes each row's config as ``src/run.py`` would, finds its
-artifacts by stage key and writes ``reports/<table>.md`` and ``.csv``, the figures and
-``reports/README.md``. Options (``key=value``; anything else is a config override for every row,
+artifacts by stage key and writes ``reports/<table>.md`` and ``.csv``, the figures,
+``reports/claims.md`` and ``.csv`` (each claim of ``ablations/claims.yaml`` judged on the runs)
+and ``reports/README.md``. Options (``key=value``; anything else is a config override for every row,
 e.g. ``trainer=ci`` or ``paths.runs_dir=/data/runs``; ``hydra/...`` and ``hydra.`` overrides go
 to the multiruns of ``run_missing`` only, e.g. ``hydra/launcher=local_parallel``):
 
@@ -11,6 +12,8 @@ to the multiruns of ``run_missing`` only, e.g. ``hydra/launcher=local_parallel``
 - ``seeds=first|all|0,1,2``: each spec's first seed (default), all its seeds, or these;
 - ``tables=a,b|all|none``, ``figures=a,b|all|none``: what to build (default: all, and the
   index, which is rewritten only when both are all);
+- ``claims=auto|all|none|a,b``: the claims to judge (default ``auto``: all of them when every
+  table is built, else none); a named claim builds the tables it reads;
 - ``rows=a,b``: the rows ``run_missing`` may run; ``in_process=true``: run them in this process;
 - ``out_dir=PATH``: where to write (default ``reports/``).
 
@@ -35,8 +38,8 @@ log = logging.getLogger("report")
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 _BOOLS = {"true": True, "false": False}
-_OPTIONS = ("run_missing", "experiment", "seeds", "tables", "figures", "rows", "in_process",
-            "out_dir")  # fmt: skip
+_OPTIONS = ("run_missing", "experiment", "seeds", "tables", "figures", "claims", "rows",
+            "in_process", "out_dir")  # fmt: skip
 
 
 def _names(value: str) -> tuple[str, ...] | None:
@@ -73,6 +76,8 @@ def parse(argv: list[str]) -> ReportSettings:
             options[key] = _BOOLS[value.lower()]
         elif key in ("tables", "figures", "rows"):
             options[key] = _names(value)
+        elif key == "claims":
+            options[key] = value if value in ("auto", "all") else _names(value)
         elif key == "seeds":
             options[key] = _seeds(value)
         elif key == "out_dir":

@@ -32,6 +32,8 @@ def test_options_overrides_and_launcher_are_told_apart() -> None:
     assert (defaults.seeds, defaults.experiment, defaults.tables, defaults.figures) == (
         "first", "quickstart", None, None)  # fmt: skip
     assert report_cli.parse(["figures=all", "seeds=all"]).figures is None
+    claims = [report_cli.parse([f"claims={v}"]).claims for v in ("auto", "all", "none", "a,b")]
+    assert claims == ["auto", "all", (), ("a", "b")] and defaults.claims == "auto"
 
 
 @pytest.mark.parametrize(

@@ -4,7 +4,9 @@ Modules, one concern each: :mod:`~.specs` (the table and figure specs in ``ablat
 :mod:`~.compose` (each row's config and stage keys, as ``src/run.py`` would compose them),
 :mod:`~.results` (what the store holds for a run), :mod:`~.failures` (why a run failed),
 :mod:`~.runner` (run the missing rows as Hydra multiruns), :mod:`~.tables` (aggregate over seeds,
-Markdown and CSV), :mod:`~.figures` (the paper's figures from eval artifacts), :mod:`~.index`
+Markdown and CSV), :mod:`~.claims` (the paper's claims in ``ablations/claims.yaml``),
+:mod:`~.verdicts` (each claim judged by one rule), :mod:`~.claims_page` (``reports/claims.md``
+and CSV), :mod:`~.figures` (the paper's figures from eval artifacts), :mod:`~.index`
 (``reports/README.md``), :mod:`~.generate` (all of it, end to end). See ``docs/report.md``.
 """
 

@@ -103,6 +103,14 @@ class RunPlan:
             return f"? ({error})"
         return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
 
+    @property
+    def corpus(self) -> str:
+        """The data a claim is judged on: the data groups' names, the same for a ``vae`` and an
+        ``eval`` row of one report (``motion=synthetic, video=synthetic, body=builtin``)."""
+        fields = (("motion", "name"), ("video", "name"), ("body", "source"))
+        return ", ".join(f"{g}={OmegaConf.select(self.cfg, f'{g}.{k}', default='?')}"
+                         for g, k in fields)  # fmt: skip
+
     def data_summary(self) -> str:
         """Which data the run used: the data groups' names and any file fingerprints."""
         fields = (("motion", "name"), ("video", "name"), ("body", "source"))

@@ -1,8 +1,11 @@
-"""The report end to end: read the specs, plan every row, look it up, run what is missing, write.
+"""The report end to end: read the specs, plan every row, look it up, run what is missing, write
+the tables, judge the claims.
 
 :func:`generate` is what ``python src/report.py`` does. It never stops at a bad spec or a failed
 run: a spec that cannot be read gets a page saying why, a row that cannot be composed or whose
-run failed is marked in its table with the reason, and the summary's ``ok`` is false.
+run failed is marked in its table with the reason, and the summary's ``ok`` is false. The claims
+(``ablations/claims.yaml``) are judged on the tables built here; asking for a claim builds the
+tables it reads.
 """
 
 from __future__ import annotations
@@ -13,12 +16,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from meva.report.claims import Claim, load_claims
+from meva.report.claims_page import write_claims
 from meva.report.compose import RowComposer, RowIssue, RunPlan
 from meva.report.figures import FigureOutcome, build_figure
 from meva.report.index import write_error_page, write_index
 from meva.report.results import RunResult, lookup
 from meva.report.runner import group_plans, missing_plans, run_groups, run_in_process
 from meva.report.specs import (
+    CLAIMS_FILE,
     FIGURES_FILE,
     FigureSpec,
     SpecError,
@@ -28,6 +34,7 @@ from meva.report.specs import (
     table_spec_paths,
 )
 from meva.report.tables import Table, TableContext, build_table, write_table
+from meva.report.verdicts import ClaimVerdict, judge_claims
 from meva.store.provenance import git_state
 
 __all__ = ["ReportSettings", "ReportSummary", "generate"]
@@ -46,6 +53,8 @@ class ReportSettings:
     every command); ``launcher`` (``hydra/...`` overrides) only to the multiruns of
     ``run_missing``. ``tables`` / ``figures``: names to build (None: all; empty: none);
     ``rows``: row ids ``run_missing`` may run (None: all; tables always show every row).
+    ``claims``: ``"auto"`` (every claim when every table is built, else none), ``"all"``, or
+    claim ids (empty: none); the tables a chosen claim reads are built with the others.
     """
 
     root: Path
@@ -58,6 +67,7 @@ class ReportSettings:
     tables: tuple[str, ...] | None = None
     rows: tuple[str, ...] | None = None
     figures: tuple[str, ...] | None = None
+    claims: str | tuple[str, ...] = "auto"
     specs_dir: Path | None = None
     out_dir: Path | None = None
     command: str = "python src/report.py"
@@ -73,6 +83,7 @@ class ReportSummary:
     run_errors: tuple[str, ...] = ()
     run_seconds: float = 0.0
     written: tuple[Path, ...] = field(default_factory=tuple)
+    claims: tuple[ClaimVerdict, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -98,19 +109,58 @@ def _select(names: Sequence[str], wanted: tuple[str, ...] | None, what: str) -> 
     return set(wanted)
 
 
-def _load_tables(settings: ReportSettings, specs_dir: Path) -> tuple[list[TableSpec], list[str]]:
-    paths = table_spec_paths(specs_dir)
-    chosen = _select([p.stem for p in paths], settings.tables, "tables")
-    specs, errors = [], []
+def _read_specs(paths: Sequence[Path]) -> dict[str, TableSpec | str]:
+    """Every table spec by name, or the reason it cannot be read."""
+    specs: dict[str, TableSpec | str] = {}
     for path in paths:
-        if path.stem not in chosen:
-            continue
         try:
-            specs.append(load_table_spec(path))
+            specs[path.stem] = load_table_spec(path)
         except SpecError as error:
-            errors.append(str(error))
-            write_error_page(settings_out(settings), path, str(error), settings.command)
-    return specs, errors
+            specs[path.stem] = str(error)
+    return specs
+
+
+def _load_claims(
+    settings: ReportSettings, specs_dir: Path, specs: dict[str, TableSpec | str]
+) -> tuple[list[Claim], list[str]]:
+    """The claims to judge (see :class:`ReportSettings`) and the claims file's error, if any."""
+    choice = settings.claims
+    if choice == () or (choice == "auto" and settings.tables is not None):
+        return [], []
+    path = specs_dir / CLAIMS_FILE
+    if not path.is_file():
+        if choice == "auto":
+            return [], []
+        raise FileNotFoundError(f"{path}: no claims file to judge claims={choice!r} from")
+    try:
+        claims = list(load_claims(path, specs))
+    except SpecError as error:
+        write_error_page(settings_out(settings), path, str(error), settings.command)
+        return [], [str(error)]
+    if isinstance(choice, tuple):
+        chosen = _select([c.id for c in claims], choice, "claims")
+        claims = [c for c in claims if c.id in chosen]
+    return claims, []
+
+
+def _load_tables(
+    settings: ReportSettings, specs_dir: Path, specs: dict[str, TableSpec | str],
+    claims: Sequence[Claim],
+) -> tuple[list[TableSpec], list[str]]:  # fmt: skip
+    """The chosen tables' specs (those ``tables=`` names and those the claims read)."""
+    chosen = _select(list(specs), settings.tables, "tables")
+    chosen |= {t for claim in claims for t in claim.tables}
+    loaded, errors = [], []
+    for name, spec in specs.items():
+        if name not in chosen:
+            continue
+        if isinstance(spec, TableSpec):
+            loaded.append(spec)
+        else:
+            errors.append(spec)
+            write_error_page(settings_out(settings), specs_dir / f"{name}.yaml", spec,
+                             settings.command)  # fmt: skip
+    return loaded, errors
 
 
 def _load_figures(settings: ReportSettings, specs_dir: Path) -> tuple[list[FigureSpec], list[str]]:
@@ -185,6 +235,12 @@ def _context(settings: ReportSettings, runs: Runs, runs_dir: str, commit: str) -
                         settings.command, commands)  # fmt: skip
 
 
+def _corpus(planned: Sequence[RunPlan | RowIssue]) -> str:
+    """The data the claims are judged on, as the rows' plans name it (one label per corpus)."""
+    labels = sorted({p.corpus for p in planned if isinstance(p, RunPlan)})
+    return "; ".join(labels) or "no row planned"
+
+
 def _table_facts(spec: TableSpec, runs: Runs) -> dict[str, dict[str, str]]:
     facts: dict[str, dict[str, str]] = {}
     for row_id, entries in runs.items():
@@ -202,7 +258,10 @@ def generate(settings: ReportSettings) -> ReportSummary:
     specs_dir = Path(settings.specs_dir or root / "ablations")
     out_dir = settings_out(settings)
     composer = RowComposer(root, settings.experiment, settings.overrides)
-    table_specs, spec_errors = _load_tables(settings, specs_dir)
+    specs = _read_specs(table_spec_paths(specs_dir))
+    claims, spec_errors = _load_claims(settings, specs_dir, specs)
+    table_specs, table_errors = _load_tables(settings, specs_dir, specs, claims)
+    spec_errors += table_errors
     figure_specs, figure_errors = _load_figures(settings, specs_dir)
     spec_errors += figure_errors
     planned = {s.name: _plan_table(s, composer, _seeds(s.seeds, settings.seeds))
@@ -226,6 +285,13 @@ def generate(settings: ReportSettings) -> ReportSummary:
         tables.append(table)
         for problem in table.problems:
             log.warning("%s: %s", spec.name, problem)
+    verdicts: tuple[ClaimVerdict, ...] = ()
+    if claims:
+        corpus = _corpus([p for rows in planned.values() for ps in rows.values() for p in ps])
+        verdicts = judge_claims(claims, {t.spec.name: t for t in tables}, corpus)
+        context = TableContext(settings.experiment, settings.overrides, runs_dir, commit,
+                               settings.command)  # fmt: skip
+        written += write_claims(verdicts, context, out_dir)
     figures = [build_figure(f, _lookup_all(figure_plans[f.id]), out_dir) for f in figure_specs]
     for outcome in figures:
         if not outcome.available:
@@ -238,6 +304,6 @@ def generate(settings: ReportSettings) -> ReportSummary:
         )
         written.append(write_index(out_dir, tables, figures, spec_errors, commit, runs_dir,
                                    f"experiment={settings.experiment}, seeds={seeds}",
-                                   settings.command))  # fmt: skip
+                                   settings.command, verdicts))  # fmt: skip
     return ReportSummary(tuple(tables), tuple(figures), tuple(spec_errors), tuple(run_errors),
-                         run_seconds, tuple(written))  # fmt: skip
+                         run_seconds, tuple(written), verdicts)  # fmt: skip

@@ -1,7 +1,8 @@
 """``reports/README.md``, the index of the generated tables and figures, and error pages.
 
-The index lists every table with how many of its rows are done, every figure (drawn, or why
-not), and every spec that could not be read; it carries the command that regenerates it.
+The index lists every table with how many of its rows are done, the claims page with its
+verdict counts, every figure (drawn, or why not), and every spec that could not be read; it
+carries the command that regenerates it.
 Like the tables it is deterministic: no clock, only what the store and the specs say.
 """
 
@@ -10,8 +11,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from meva.report.claims_page import CLAIMS_PAGE, verdict_counts
 from meva.report.figures import FigureOutcome
 from meva.report.tables import Table
+from meva.report.verdicts import ClaimVerdict
 
 __all__ = ["write_error_page", "write_index"]
 
@@ -27,6 +30,14 @@ def _table_line(table: Table) -> str:
     if table.problems:
         status += f"; {len(table.problems)} problem(s), see the table"
     return f"| {table.spec.title} | [{name}.md]({name}.md) · [csv]({name}.csv) | {status} |"
+
+
+def _claims_lines(claims: Sequence[ClaimVerdict]) -> list[str]:
+    if not claims:
+        return []
+    page = CLAIMS_PAGE
+    return [f"The paper's claims, judged on these runs: [{page}.md]({page}.md) · "
+            f"[csv]({page}.csv) ({verdict_counts(claims)}).", ""]  # fmt: skip
 
 
 def _figure_lines(figures: Sequence[FigureOutcome], out_dir: Path) -> list[str]:
@@ -52,6 +63,7 @@ def _figure_lines(figures: Sequence[FigureOutcome], out_dir: Path) -> list[str]:
 def write_index(
     out_dir: Path, tables: Sequence[Table], figures: Sequence[FigureOutcome],
     spec_errors: Sequence[str], commit: str, runs_dir: str, setup: str, command: str,
+    claims: Sequence[ClaimVerdict] = (),
 ) -> Path:  # fmt: skip
     """Write ``<out_dir>/README.md``; returns its path."""
     out_dir = Path(out_dir)
@@ -69,6 +81,7 @@ def write_index(
         "|---|---|---|",
         *(_table_line(t) for t in tables),
         "",
+        *_claims_lines(claims),
         "## Figures",
         "",
         *_figure_lines(figures, out_dir),

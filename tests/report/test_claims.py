@@ -378,3 +378,13 @@ def test_claims_are_judged_only_when_asked_or_when_every_table_is_built(composer
         generate(_settings(tmp_path, claims=("nope",)))
     generate(_settings(tmp_path, tables=(T4,), claims=()))
     assert not (tmp_path / "reports" / "claims.md").exists()
+
+
+def test_a_wrong_claims_file_gets_an_error_page_and_no_verdicts(tmp_path) -> None:
+    settings = _settings(tmp_path, tables=(), figures=(), claims="all")
+    (settings.specs_dir / "claims.yaml").write_text(GOOD.replace("row: meva,", "row: mevaa,"))
+    summary = generate(settings)
+    assert summary.claims == () and not summary.ok
+    page = (tmp_path / "reports" / "claims.md").read_text()
+    assert "claims.yaml, claim 'c', part 1: 'row': 'mevaa' is not a row of" in page
+    assert not (tmp_path / "reports" / "claims.csv").exists()

@@ -104,6 +104,14 @@ class RunPlan:
             return f"? ({error})"
         return plain(value)
 
+    @property
+    def corpus(self) -> str:
+        """The data a claim is judged on: the data groups' names, the same for a ``vae`` and an
+        ``eval`` row of one report (``motion=synthetic, video=synthetic, body=builtin``)."""
+        fields = (("motion", "name"), ("video", "name"), ("body", "source"))
+        return ", ".join(f"{g}={OmegaConf.select(self.cfg, f'{g}.{k}', default='?')}"
+                         for g, k in fields)  # fmt: skip
+
     def data_summary(self) -> str:
         """Which data the run used: the data groups' names and any file fingerprints."""
         fields = (("motion", "name"), ("video", "name"), ("body", "source"))

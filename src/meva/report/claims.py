@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from meva.report.specs import _ID, CLAIMS_FILE, SpecError, TableSpec, _read_yaml
+from meva.report.specs import CLAIMS_FILE, ID_PATTERN, SpecError, TableSpec, read_spec_file
 
 __all__ = ["CLAIMS_FILE", "DIRECTIONS", "SCALES", "Claim", "ClaimError", "ClaimPart",
            "load_claims"]  # fmt: skip
@@ -230,7 +230,7 @@ def _claim(item: Any, i: int, specs: Mapping[str, TableSpec | str], where: _Wher
     if not isinstance(item, dict):
         raise where.error(f"'claims' item {i} must be a mapping, got {item!r}")
     claim_id = item.get("id")
-    if not isinstance(claim_id, str) or not _ID.fullmatch(claim_id):
+    if not isinstance(claim_id, str) or not ID_PATTERN.fullmatch(claim_id):
         raise where.error(f"'claims' item {i}: 'id' must be a lower-case identifier, "
                           f"got {claim_id!r}")  # fmt: skip
     at = f"claim '{claim_id}'"
@@ -254,7 +254,7 @@ def load_claims(path: Path, specs: Mapping[str, TableSpec | str]) -> tuple[Claim
     it cannot be read); any mistake raises :class:`ClaimError` naming the file and the key."""
     path = Path(path)
     where = _Where(path)
-    document = _read_yaml(path)
+    document = read_spec_file(path)
     if set(document) != {"claims"}:
         raise where.error(f"expected exactly one top-level key 'claims', got {sorted(document)}")
     items = document["claims"]

@@ -16,7 +16,7 @@ from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
-from meva.report.tables import TableContext, _escape, _fmt, _full
+from meva.report.tables import TableContext, escape_cell, format_number, full_precision
 from meva.report.verdicts import RULE, VERDICTS, ClaimVerdict, PartVerdict
 
 __all__ = ["CLAIMS_PAGE", "render_claims_csv", "render_claims_markdown", "verdict_counts",
@@ -50,7 +50,9 @@ def _quantity(part: PartVerdict) -> str:
 def _mean_std(mean: float | None, std: float | None, decimals: int) -> str:
     if mean is None:
         return "–"
-    return _fmt(mean, decimals) + (f" ± {_fmt(std, decimals)}" if std is not None else "")
+    return format_number(mean, decimals) + (
+        f" ± {format_number(std, decimals)}" if std is not None else ""
+    )
 
 
 def _paper_text(part: PartVerdict, decimals: int) -> str:
@@ -58,8 +60,8 @@ def _paper_text(part: PartVerdict, decimals: int) -> str:
     if any(v is None for v in values):
         return "–"
     pairs = [values[i : i + 2] for i in range(0, len(values), 2)]
-    text = "; ".join(" vs ".join(_fmt(v, decimals) for v in pair) for pair in pairs)
-    return f"{text}: {_fmt(part.paper, part.decimals)}" if part.paper is not None else text
+    text = "; ".join(" vs ".join(format_number(v, decimals) for v in pair) for pair in pairs)
+    return f"{text}: {format_number(part.paper, part.decimals)}" if part.paper is not None else text
 
 
 def _ours_text(part: PartVerdict, decimals: int) -> str:
@@ -71,10 +73,10 @@ def _ours_text(part: PartVerdict, decimals: int) -> str:
 def _interval_text(part: PartVerdict) -> str:
     if part.mean is None:
         return part.verdict if part.verdict == "not run" else "–"
-    mean = _fmt(part.mean, part.decimals)
+    mean = format_number(part.mean, part.decimals)
     if part.interval is None:
         return f"{mean} (no interval)"
-    low, high = (_fmt(v, part.decimals) for v in part.interval)
+    low, high = (format_number(v, part.decimals) for v in part.interval)
     return f"{mean} [{low}, {high}]"
 
 
@@ -82,8 +84,8 @@ def _summary_lines(verdicts: Sequence[ClaimVerdict]) -> list[str]:
     lines = ["| claim | statement | where in the paper | corpus | n | verdict |",
              "|---|---|---|---|---|---|"]  # fmt: skip
     for v in verdicts:
-        cells = [f"`{v.claim.id}`", _escape(v.claim.statement), _escape(v.claim.cite),
-                 _escape(v.corpus), f"{v.n}/{v.n_requested}", f"**{v.verdict}**"]  # fmt: skip
+        cells = [f"`{v.claim.id}`", escape_cell(v.claim.statement), escape_cell(v.claim.cite),
+                 escape_cell(v.corpus), f"{v.n}/{v.n_requested}", f"**{v.verdict}**"]  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
@@ -99,13 +101,13 @@ def _claim_lines(claim_id: str, verdicts: Sequence[ClaimVerdict]) -> list[str]:
     for v in verdicts:
         for i, part in enumerate(v.parts, 1):
             lines.append(
-                f"| {_escape(v.corpus)} | {i}. {_escape(part.where)} | `{_quantity(part)}` "
+                f"| {escape_cell(v.corpus)} | {i}. {escape_cell(part.where)} | `{_quantity(part)}` "
                 f"| {part.part.claimed(part.unit)} | {_paper_text(part, part.metric_decimals)} "
                 f"| {_ours_text(part, part.metric_decimals)} | {_interval_text(part)} "
                 f"| {part.n}/{part.n_requested} | {part.verdict} |"
             )
             if part.reason:
-                notes.append(f"- Part {i} ({_escape(v.corpus)}): {_escape(part.reason)}.")
+                notes.append(f"- Part {i} ({escape_cell(v.corpus)}): {escape_cell(part.reason)}.")
     return [*lines, "", *notes, *([""] if notes else [])]
 
 
@@ -142,7 +144,9 @@ def render_claims_markdown(verdicts: Sequence[ClaimVerdict], context: TableConte
 
 
 def _joined(values: Sequence[object]) -> str:
-    return ";".join(_full(v) if isinstance(v, float) or v is None else str(v) for v in values)
+    return ";".join(
+        full_precision(v) if isinstance(v, float) or v is None else str(v) for v in values
+    )
 
 
 def render_claims_csv(verdicts: Sequence[ClaimVerdict]) -> str:
@@ -160,12 +164,13 @@ def render_claims_csv(verdicts: Sequence[ClaimVerdict]) -> str:
                 "quantity": _quantity(part), "unit": part.unit,
                 "claimed": part.part.claimed(part.unit),
                 "paper_values": _joined([r.paper for r in part.rows]),
-                "paper": _full(part.paper),
+                "paper": full_precision(part.paper),
                 "ours_means": _joined([r.mean for r in part.rows]),
                 "ours_stds": _joined([r.std for r in part.rows]),
                 "ours_n": _joined([r.n for r in part.rows]),
                 "seeds": _joined(part.seeds), "quantities": _joined(part.quantities),
-                "mean": _full(part.mean), "ci_low": _full(low), "ci_high": _full(high),
+                "mean": full_precision(part.mean), "ci_low": full_precision(low),
+                "ci_high": full_precision(high),
                 "n": part.n, "n_requested": part.n_requested, "verdict": part.verdict,
                 "reason": part.reason, "keys": ";".join(part.keys),
             })  # fmt: skip

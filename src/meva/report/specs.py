@@ -39,6 +39,7 @@ from meva.documents import read_document
 __all__ = [
     "CLAIMS_FILE",
     "FIGURES_FILE",
+    "ID_PATTERN",
     "DatasetSpec",
     "FigureSpec",
     "MetricSpec",
@@ -48,13 +49,14 @@ __all__ = [
     "TableSpec",
     "load_figure_specs",
     "load_table_spec",
+    "read_spec_file",
     "table_spec_paths",
 ]
 
 FIGURES_FILE = "figures.yaml"
 CLAIMS_FILE = "claims.yaml"  # read by meva.report.claims
 STAGES = ("vae", "eval")
-_ID = re.compile(r"[a-z0-9][a-z0-9_]*")
+ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9_]*")
 _TABLE_KEYS = {"title", "caption", "stage", "seeds", "metrics", "datasets", "rows",
                "config_columns"}  # fmt: skip
 _ROW_KEYS = {"id", "label", "overrides", "paper", "method", "in_paper", "reported_only", "note"}
@@ -167,7 +169,8 @@ def table_spec_paths(specs_dir: Path) -> list[Path]:
     return sorted(paths, key=lambda p: (p.stem.startswith("supp_"), p.stem))
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
+def read_spec_file(path: Path) -> dict[str, Any]:
+    """A spec file's YAML mapping; errors name the file (``SpecError``)."""
     path = Path(path)
     return read_document(
         path, "yaml", missing="no such spec file", label=path.name, error=SpecError
@@ -205,7 +208,7 @@ class _Checker:
 
     def ident(self, mapping: Mapping, key: str, *parts: str) -> str:
         value = self.text(mapping, key, *parts)
-        if not _ID.fullmatch(value):
+        if not ID_PATTERN.fullmatch(value):
             raise self.fail(f"'{key}' must be a lower-case identifier, got {value!r}", *parts)
         return value
 
@@ -341,7 +344,7 @@ def _row(item: Mapping, table: dict[str, Any], check: _Checker) -> RowSpec:
     method = item.get("method", "vae")
     if "method" in item and table["stage"] != "vae":
         raise check.fail("'method' applies to vae tables only", where)
-    if not isinstance(method, str) or not _ID.fullmatch(method):
+    if not isinstance(method, str) or not ID_PATTERN.fullmatch(method):
         raise check.fail(f"'method' must be an identifier such as pca, got {method!r}", where)
     if not in_paper:
         if "paper" in item:
@@ -374,7 +377,7 @@ def _config_columns(value: Any, check: _Checker) -> dict[str, str]:
 def load_table_spec(path: Path) -> TableSpec:
     """Parse and check one table spec; fatal mistakes raise :class:`SpecError` naming the file."""
     path = Path(path)
-    document = _read_yaml(path)
+    document = read_spec_file(path)
     check = _Checker(path)
     check.unknown_keys(document, _TABLE_KEYS)
     stage = document.get("stage")
@@ -431,7 +434,7 @@ def _figure(item: Mapping, path: Path) -> FigureSpec:
 def load_figure_specs(path: Path) -> list[FigureSpec]:
     """Parse ``figures.yaml``; fatal mistakes raise :class:`SpecError` naming the file."""
     path = Path(path)
-    document = _read_yaml(path)
+    document = read_spec_file(path)
     check = _Checker(path)
     figures = check.mappings(document, "figures")
     specs = [_figure(item, path) for item in figures]

@@ -26,8 +26,8 @@ from meva.report.compose import RowIssue
 from meva.report.results import MissingMetricError, RunResult, metric_value
 from meva.report.specs import DatasetSpec, MetricSpec, RowSpec, TableSpec
 
-__all__ = ["Cell", "Table", "TableContext", "TableRow", "build_table", "render_csv",
-           "render_markdown"]  # fmt: skip
+__all__ = ["Cell", "Table", "TableContext", "TableRow", "build_table", "escape_cell",
+           "format_number", "full_precision", "render_csv", "render_markdown"]  # fmt: skip
 
 CSV_FIELDS = ("table", "row_id", "label", "dataset", "paper_dataset", "ours_source", "metric",
               "unit", "ours_mean", "ours_std", "n", "n_requested", "paper", "status", "keys",
@@ -176,16 +176,17 @@ def build_table(
 # Writers
 
 
-def _escape(text: str) -> str:
+def escape_cell(text: str) -> str:
     """Text safe inside a Markdown table cell (pipes escaped, one line)."""
     return " ".join(str(text).split()).replace("|", "\\|")
 
 
-def _fmt(value: float | None, decimals: int) -> str:
+def format_number(value: float | None, decimals: int) -> str:
+    """A value for a Markdown cell at ``decimals`` places; empty for None or non-finite."""
     return "" if value is None or not math.isfinite(value) else f"{value:.{decimals}f}"
 
 
-def _full(value: float | None) -> str:
+def full_precision(value: float | None) -> str:
     """A value for the CSV: every digit (the shortest text that reads back as the same float)."""
     return "" if value is None or not math.isfinite(value) else repr(float(value))
 
@@ -193,14 +194,14 @@ def _full(value: float | None) -> str:
 def _ours_text(cell: Cell, metric: MetricSpec) -> str:
     if cell.n == 0:
         return cell.empty or "not run"
-    text = _fmt(cell.mean, metric.decimals)
-    return f"{text} ± {_fmt(cell.std, metric.decimals)}" if cell.n >= 2 else text
+    text = format_number(cell.mean, metric.decimals)
+    return f"{text} ± {format_number(cell.std, metric.decimals)}" if cell.n >= 2 else text
 
 
 def _paper_text(cell: Cell, metric: MetricSpec) -> str:
     if cell.paper_note == "not reported":
         return "–"
-    return cell.paper_note if cell.paper is None else _fmt(cell.paper, metric.decimals)
+    return cell.paper_note if cell.paper is None else format_number(cell.paper, metric.decimals)
 
 
 def _group(texts: list[str]) -> str:
@@ -230,8 +231,8 @@ def _table_lines(table: Table) -> list[str]:
     spec = table.spec
     lines = _header(table)
     for row in table.rows:
-        cells = [_escape(row.spec.label),
-                 *(_escape(row.facts.get(c, "")) for c in spec.config_columns)]  # fmt: skip
+        cells = [escape_cell(row.spec.label),
+                 *(escape_cell(row.facts.get(c, "")) for c in spec.config_columns)]  # fmt: skip
         for d in spec.datasets:
             cs = [(row.cells[(d.id, m.id)], m) for m in spec.metrics]
             cells += [_group([_ours_text(c, m) for c, m in cs]),
@@ -302,14 +303,14 @@ def _runs_lines(table: Table, context: TableContext) -> list[str]:
         "|---|---|---|---|---|---|---|",
     ]
     for row in table.rows:
-        overrides = _escape(" ".join(f"`{o}`" for o in row.spec.overrides)) or "none"
+        overrides = escape_cell(" ".join(f"`{o}`" for o in row.spec.overrides)) or "none"
         for issue in row.issues:
             lines.append(f"| {row.spec.id} | {issue.seed} | invalid | | | {overrides} | "
-                         f"{_escape(issue.message)} |")  # fmt: skip
+                         f"{escape_cell(issue.message)} |")  # fmt: skip
         for r in row.results:
             keys = ", ".join(f"{stage} `{key}`" for stage, key in r.plan.keys.items())
             lines.append(f"| {row.spec.id} | {r.plan.seed} | {r.state} | {keys} | {r.commit} | "
-                         f"{overrides} | {_escape(r.reason)} |")  # fmt: skip
+                         f"{overrides} | {escape_cell(r.reason)} |")  # fmt: skip
     return lines
 
 
@@ -366,8 +367,8 @@ def render_csv(table: Table) -> str:
                 writer.writerow({
                     "table": table.spec.name, "row_id": row.spec.id, "label": row.spec.label,
                     "dataset": d.id, "paper_dataset": d.paper, "ours_source": cell.source or "",
-                    "metric": m.id, "unit": m.unit, "ours_mean": _full(cell.mean),
-                    "ours_std": _full(cell.std), "n": cell.n,
+                    "metric": m.id, "unit": m.unit, "ours_mean": full_precision(cell.mean),
+                    "ours_std": full_precision(cell.std), "n": cell.n,
                     "n_requested": "" if row.spec.reported_only else row.n_requested,
                     "paper": _paper_text(cell, m), "status": cell.empty or row.state,
                     "keys": ";".join(cell.keys), "seeds": ";".join(map(str, cell.seeds)),

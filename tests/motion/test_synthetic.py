@@ -13,17 +13,17 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from meva.geometry.body import BodyModel
-from meva.motion import synthetic_anatomy as anatomy
 from meva.motion.clip import MotionClip
 from meva.motion.synthetic import (
     ACTION_FAMILIES,
     AnnotatedClip,
+    anatomy,
     generate_annotated_clip,
     generate_clip,
     synthetic_corpus,
 )
-from meva.motion.synthetic_rig import BodyRig, solve_leg
-from meva.motion.synthetic_style import sample_subject
+from meva.motion.synthetic.rig import BodyRig, solve_leg
+from meva.motion.synthetic.style import sample_subject
 
 FPS = 30.0
 L_ANKLE, R_ANKLE, L_WRIST, R_WRIST = 7, 8, 20, 21

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meva.motion.synthetic_anatomy import ANKLE, TOE, rot_x, rot_y
-from meva.motion.synthetic_rig import BodyRig
+from meva.motion.synthetic.anatomy import ANKLE, TOE, rot_x, rot_y
+from meva.motion.synthetic.rig import BodyRig
 
 MIN_SUPPORT = 0.12  # seconds a foot stays planted before it may lift again
 _EPS = 1e-3  # seconds, for one-sided velocities at the ends of a support

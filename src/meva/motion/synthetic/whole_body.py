@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from meva.motion.synthetic_action import (
+from meva.motion.synthetic.action import (
     Action,
     ActionPose,
     Commands,
@@ -24,7 +24,7 @@ from meva.motion.synthetic_action import (
     standing_pose,
     window,
 )
-from meva.motion.synthetic_anatomy import (
+from meva.motion.synthetic.anatomy import (
     ANKLE,
     TOE,
     ankle_rotation,
@@ -32,8 +32,8 @@ from meva.motion.synthetic_anatomy import (
     knee_rotation,
     rot_x,
 )
-from meva.motion.synthetic_steps import StepPlanner, Swing
-from meva.motion.synthetic_style import SubjectStyle
+from meva.motion.synthetic.steps import StepPlanner, Swing
+from meva.motion.synthetic.style import SubjectStyle
 
 GRAVITY = 9.81
 

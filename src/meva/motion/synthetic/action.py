@@ -17,10 +17,10 @@ from typing import ClassVar
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from meva.motion.synthetic_anatomy import PoseChannels
-from meva.motion.synthetic_rig import BodyRig
-from meva.motion.synthetic_steps import StepPlanner
-from meva.motion.synthetic_style import SubjectStyle
+from meva.motion.synthetic.anatomy import PoseChannels
+from meva.motion.synthetic.rig import BodyRig
+from meva.motion.synthetic.steps import StepPlanner
+from meva.motion.synthetic.style import SubjectStyle
 
 # An event (jump, kick, …) keeps this much still standing inside its segment, beyond the
 # half-transition blend, so that it starts and ends from the neutral stance.

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from meva.motion.synthetic_action import (
+from meva.motion.synthetic.action import (
     Action,
     ActionPose,
     Commands,
@@ -21,8 +21,8 @@ from meva.motion.synthetic_action import (
     standing_pose,
     window,
 )
-from meva.motion.synthetic_steps import MIN_SUPPORT, StepPlanner, Swing
-from meva.motion.synthetic_style import SubjectStyle
+from meva.motion.synthetic.steps import MIN_SUPPORT, StepPlanner, Swing
+from meva.motion.synthetic.style import SubjectStyle
 
 CONTINUOUS_SECONDS = (2.5, 4.5)  # drawn length of a continuous action segment
 STANCE_REACH = 1.0  # longest stance travel, in standing pelvis heights

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meva.motion.synthetic_action import (
+from meva.motion.synthetic.action import (
     Action,
     ActionPose,
     SegmentContext,
@@ -18,8 +18,8 @@ from meva.motion.synthetic_action import (
     standing_pose,
     window,
 )
-from meva.motion.synthetic_locomotion import CONTINUOUS_SECONDS
-from meva.motion.synthetic_style import SubjectStyle
+from meva.motion.synthetic.locomotion import CONTINUOUS_SECONDS
+from meva.motion.synthetic.style import SubjectStyle
 
 RAISE_SECONDS = 0.55  # time to lift the arm into a gesture and to lower it again
 

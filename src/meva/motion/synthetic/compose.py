@@ -2,11 +2,11 @@
 
 A clip is a sequence of action segments (walk, run, jump, turn, wave, squat, kick, sit-and-stand,
 reach, side-step, arm circles, idle; see :data:`ACTION_FAMILIES`) performed by one synthetic
-subject (:class:`~meva.motion.synthetic_style.SubjectStyle`: body shape, speeds, posture,
+subject (:class:`~meva.motion.synthetic.style.SubjectStyle`: body shape, speeds, posture,
 handedness). Consecutive segments cross-fade over ``transition_seconds``: their joint angles,
 pelvis height and offset and their root commands are blended with C¹ weights, so poses and root
 velocities stay smooth. The root path is integrated from the blended speeds and turning rate;
-footsteps are planned on it (:mod:`~meva.motion.synthetic_steps`) so planted feet do not skate;
+footsteps are planned on it (:mod:`~meva.motion.synthetic.steps`) so planted feet do not skate;
 the legs follow the feet by inverse kinematics; the pelvis is lowered where the legs cannot
 reach, and a final forward-kinematics pass puts the lowest planted sole point on y = 0.
 
@@ -31,8 +31,8 @@ from tqdm import tqdm
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import quat_slerp, quat_to_rotmat, rotmat_to_aa, rotmat_to_quat
 from meva.motion.clip import CANONICAL_FPS, MotionClip
-from meva.motion.synthetic_action import Action, ActionPose, Commands, SegmentContext, ramp
-from meva.motion.synthetic_anatomy import (
+from meva.motion.synthetic.action import Action, ActionPose, Commands, SegmentContext, ramp
+from meva.motion.synthetic.anatomy import (
     ANKLE,
     HIP,
     KNEE,
@@ -41,12 +41,12 @@ from meva.motion.synthetic_anatomy import (
     ankle_rotation,
     rot_y,
 )
-from meva.motion.synthetic_gestures import ArmCircles, Idle, Reach, Wave
-from meva.motion.synthetic_locomotion import STANCE_REACH, Run, SideStep, Turn, Walk
-from meva.motion.synthetic_rig import BodyRig, reach_height, solve_leg
-from meva.motion.synthetic_steps import FootTargets, RootPath, StepPlanner, foot_trajectories
-from meva.motion.synthetic_style import SubjectStyle, sample_subject
-from meva.motion.synthetic_whole_body import Jump, Kick, SitStand, Squat
+from meva.motion.synthetic.gestures import ArmCircles, Idle, Reach, Wave
+from meva.motion.synthetic.locomotion import STANCE_REACH, Run, SideStep, Turn, Walk
+from meva.motion.synthetic.rig import BodyRig, reach_height, solve_leg
+from meva.motion.synthetic.steps import FootTargets, RootPath, StepPlanner, foot_trajectories
+from meva.motion.synthetic.style import SubjectStyle, sample_subject
+from meva.motion.synthetic.whole_body import Jump, Kick, SitStand, Squat
 
 log = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ import torch
 
 from meva.geometry.body import BodyModel
 from meva.geometry.joints import SMPL_PARENTS
-from meva.motion.synthetic_anatomy import ANKLE, HIP, KNEE, TOE, rot_x, rot_y
+from meva.motion.synthetic.anatomy import ANKLE, HIP, KNEE, TOE, rot_x, rot_y
 
 MIN_KNEE_FLEX = np.radians(2.0)  # the IK never locks the knee straight
 MAX_KNEE_FLEX = np.radians(150.0)

@@ -16,14 +16,14 @@ The modules, in the order a clip is made:
 - ``locomotion``, ``gestures``, ``whole_body``: the families (stepping, arm gestures, whole-body
   events);
 - ``steps``: footstep planning and foot trajectories;
-- ``compose``: blending the segments of a schedule into one grounded clip, and the public
-  entry points above.
+- ``compose``: blending the segments of a schedule into one grounded clip;
+- ``generate``: the entry points above.
 """
 
-from meva.motion.synthetic.compose import (
+from meva.motion.synthetic.compose import AnnotatedClip
+from meva.motion.synthetic.generate import (
     ACTION_FAMILIES,
     DEFAULT_SUBJECTS,
-    AnnotatedClip,
     generate_annotated_clip,
     generate_clip,
     subject_styles,

@@ -30,6 +30,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from meva.geometry.body_arrays import NUM_BETAS, NUM_JOINTS, BodyArrays
+from meva.geometry.easing import smoothstep
 from meva.geometry.joints import SMPL24_NAMES, SMPL_PARENTS
 
 __all__ = ["builtin_arrays", "builtin_joints", "builtin_vertex_mirror", "builtin_vertices"]
@@ -318,19 +319,14 @@ def _part_faces(offset: int) -> np.ndarray:
     return np.concatenate(faces) + offset
 
 
-def _smoothstep(g: np.ndarray) -> np.ndarray:
-    g = np.clip(g, 0.0, 1.0)
-    return g * g * (3.0 - 2.0 * g)
-
-
 def _part_weights(spec: _PartSpec, s: np.ndarray, length: float) -> np.ndarray:
     """Skinning weights (n, 24) of one part's vertices from their axial coordinate ``s``."""
     index = {name: j for j, name in enumerate(SMPL24_NAMES)}
     j = index[spec.joint]
     blend = min(BLEND_LENGTH, BLEND_MAX_FRACTION * length)
     weights = np.zeros((len(s), NUM_JOINTS))
-    to_parent = _smoothstep(0.5 - s / (2 * blend)) if spec.blend_parent else np.zeros_like(s)
-    to_child = (_smoothstep(0.5 - (length - s) / (2 * blend)) if spec.blend_child
+    to_parent = smoothstep(0.5 - s / (2 * blend)) if spec.blend_parent else np.zeros_like(s)
+    to_child = (smoothstep(0.5 - (length - s) / (2 * blend)) if spec.blend_child
                 else np.zeros_like(s))  # fmt: skip
     if spec.blend_parent:
         weights[:, SMPL_PARENTS[j]] += to_parent

@@ -17,6 +17,7 @@ from typing import ClassVar
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from meva.geometry.easing import smoothstep
 from meva.motion.synthetic.anatomy import PoseChannels
 from meva.motion.synthetic.rig import BodyRig
 from meva.motion.synthetic.steps import StepPlanner
@@ -140,12 +141,6 @@ class Action(ABC):
     @abstractmethod
     def pose(self, ctx: SegmentContext) -> ActionPose:
         """The body's pose over ``ctx.times``."""
-
-
-def smoothstep(x: np.ndarray) -> np.ndarray:
-    """3x² − 2x³ on [0, 1], clamped outside: a C¹ ramp from 0 to 1."""
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
 
 
 def ramp(t: np.ndarray, t0: float, t1: float) -> np.ndarray:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from meva.geometry.easing import smoothstep
 from meva.motion.synthetic.anatomy import ANKLE, TOE, rot_x, rot_y
 from meva.motion.synthetic.rig import BodyRig
 
@@ -192,11 +193,6 @@ class FootTargets:
     airborne: np.ndarray
 
 
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
-
-
 def _support_pitch(sup: Support, t: np.ndarray) -> np.ndarray:
     """Foot pitch (rad) during a support: touch-down pitch easing to flat, push-off rise.
 
@@ -205,16 +201,16 @@ def _support_pitch(sup: Support, t: np.ndarray) -> np.ndarray:
     """
     pitch = np.zeros_like(t)
     if sup.settle_in > 0 and sup.pitch_in != 0:
-        pitch += sup.pitch_in * (1.0 - _smoothstep((t - sup.t0) / sup.settle_in))
+        pitch += sup.pitch_in * (1.0 - smoothstep((t - sup.t0) / sup.settle_in))
     if sup.rise_out > 0 and sup.pitch_out != 0:
-        pitch += sup.pitch_out * _smoothstep((t - (sup.t1 - sup.rise_out)) / sup.rise_out)
+        pitch += sup.pitch_out * smoothstep((t - (sup.t1 - sup.rise_out)) / sup.rise_out)
     return pitch
 
 
 def _swing_pitch(start: float, end: float, s: np.ndarray) -> np.ndarray:
     """Foot pitch over a swing (s in [0, 1]): the push-off pitch is released in the first 40 %,
     the touch-down pitch is taken in the last half (toes clear the ground in between)."""
-    return start * (1.0 - _smoothstep(s / 0.4)) + end * _smoothstep((s - 0.5) / 0.5)
+    return start * (1.0 - smoothstep(s / 0.4)) + end * smoothstep((s - 0.5) / 0.5)
 
 
 def _support_ankle(rig: BodyRig, side: int, sup: Support, t: np.ndarray) -> np.ndarray:
@@ -284,8 +280,8 @@ def foot_trajectories(
             ankle[m, side] = path
             pitch[m, side] = _swing_pitch(float(ra[1]), float(rb[0]), s)
             turn = (b.yaw - a.yaw + np.pi) % (2 * np.pi) - np.pi
+            # smoothstep(s), multiplied in this order (the data's bits depend on it)
             yaw[m, side] = a.yaw + turn * s * s * (3 - 2 * s)
-            fade = np.clip(s / 0.3, 0.0, 1.0)
-            toe[m, side] = -max(ra[1], 0.0) * (1.0 - fade * fade * (3 - 2 * fade))
+            toe[m, side] = -max(ra[1], 0.0) * (1.0 - smoothstep(s / 0.3))
     rotation = rot_y(yaw) @ rot_x(pitch)
     return FootTargets(ankle, rotation, toe, contact, airborne)

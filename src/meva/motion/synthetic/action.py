@@ -1,10 +1,11 @@
 """The interface of one action family of the motion generator, and what actions share.
 
-An action is one segment of a clip (its parameters drawn once per segment). The generator asks
-it, in this order, for its root ``commands`` (speeds, turning rate, gait cadence), its footsteps
-(``plan_steps``) and its ``pose`` (trunk and arm angles, pelvis height and offset, optional leg
-overrides). Times are seconds; ``ctx.times`` are the frames where the segment has a non-zero
-blend weight, which reach half a transition before ``ctx.start`` and after ``ctx.end``.
+An action is one segment of a clip, its parameters drawn once per segment (``draw``, from a
+:class:`DrawContext`). The generator asks it, in this order, for its root ``commands`` (speeds,
+turning rate, gait cadence), its footsteps (``plan_steps``) and its ``pose`` (trunk and arm
+angles, pelvis height and offset, optional leg overrides). Times are seconds; ``ctx.times`` are
+the frames where the segment has a non-zero blend weight, which reach half a transition before
+``ctx.start`` and after ``ctx.end``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,44 @@ from meva.motion.synthetic.style import SubjectStyle
 # An event (jump, kick, …) keeps this much still standing inside its segment, beyond the
 # half-transition blend, so that it starts and ends from the neutral stance.
 EVENT_MARGIN = 0.15
+CONTINUOUS_SECONDS = (2.5, 4.5)  # drawn length of a continuous action segment
+
+
+@dataclass(frozen=True)
+class DrawContext:
+    """What one segment's parameters are drawn from: the clip's random stream ``rng``, the
+    subject's ``style``, the wanted ``duration`` (s; None for the family's natural length) and
+    the ``transition`` (s) the segment blends over."""
+
+    rng: np.random.Generator
+    style: SubjectStyle
+    duration: float | None
+    transition: float
+
+    def continuous_duration(self) -> float:
+        """The wanted duration, else a continuous segment's, drawn from ``CONTINUOUS_SECONDS``."""
+        return self.rng.uniform(*CONTINUOUS_SECONDS) if self.duration is None else self.duration
+
+    def repetitions(self, nominal: float, max_reps: int) -> tuple[int, float, float]:
+        """Repetitions of an event of ``nominal`` length that fit the segment.
+
+        Returns (reps, time scale for each repetition, segment duration). With no ``duration``
+        the repetitions are drawn (1..max_reps) and the duration follows from them; otherwise
+        as many as fit, each stretched by at most 25 % to fill the time.
+        """
+        pad = 2 * (0.5 * self.transition + EVENT_MARGIN)
+        if self.duration is None:
+            reps = int(self.rng.integers(1, max_reps + 1))
+            return reps, 1.0, reps * nominal + pad
+        room = self.duration - pad
+        if room < 0.75 * nominal:
+            raise ValueError(
+                f"duration: {self.duration:.2f} s is too short for one repetition (needs ≥ "
+                f"{0.75 * nominal + pad:.2f} s at this subject's tempo)"
+            )
+        reps = max(1, int(room // nominal))
+        scale = float(np.clip(room / (reps * nominal), 0.75, 1.25))
+        return reps, scale, self.duration
 
 
 @dataclass(frozen=True)
@@ -121,14 +160,8 @@ class Action(ABC):
 
     @classmethod
     @abstractmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        """Draw a segment's parameters; return it and its duration (``duration`` if given)."""
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        """Draw a segment's parameters; return it and its duration (``ctx.duration`` if given)."""
 
     def commands(self, ctx: SegmentContext) -> Commands:
         """Root commands; the default stands still."""
@@ -200,31 +233,3 @@ def standing_pose(ctx: SegmentContext) -> ActionPose:
 def side_name(side: int) -> str:
     """Channel suffix of a side: ``"l"`` or ``"r"``."""
     return "lr"[side]
-
-
-def event_reps(
-    duration: float | None,
-    transition: float,
-    nominal: float,
-    rng: np.random.Generator,
-    max_reps: int,
-) -> tuple[int, float, float]:
-    """Repetitions of an event of ``nominal`` length that fit a segment.
-
-    Returns (reps, time scale for each repetition, segment duration). With no ``duration`` the
-    repetitions are drawn (1..max_reps) and the duration follows from them; otherwise as many
-    as fit, each stretched by at most 25 % to fill the time.
-    """
-    pad = 2 * (0.5 * transition + EVENT_MARGIN)
-    if duration is None:
-        reps = int(rng.integers(1, max_reps + 1))
-        return reps, 1.0, reps * nominal + pad
-    room = duration - pad
-    if room < 0.75 * nominal:
-        raise ValueError(
-            f"duration: {duration:.2f} s is too short for one repetition (needs ≥ "
-            f"{0.75 * nominal + pad:.2f} s at this subject's tempo)"
-        )
-    reps = max(1, int(room // nominal))
-    scale = float(np.clip(room / (reps * nominal), 0.75, 1.25))
-    return reps, scale, duration

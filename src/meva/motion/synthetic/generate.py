@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from meva.geometry.body import BodyModel
 from meva.motion.clip import CANONICAL_FPS, MotionClip
-from meva.motion.synthetic.action import Action
+from meva.motion.synthetic.action import Action, DrawContext
 from meva.motion.synthetic.compose import AnnotatedClip, synthesize
 from meva.motion.synthetic.gestures import ArmCircles, Idle, Reach, Wave
 from meva.motion.synthetic.locomotion import Run, SideStep, Turn, Walk
@@ -70,7 +70,7 @@ def _draw_schedule(
     schedule = []
     for i, name in enumerate(names):
         want = None if durations is None else float(durations[i])
-        schedule.append(ACTION_FAMILIES[name].draw(rng, style, want, transition))
+        schedule.append(ACTION_FAMILIES[name].draw(DrawContext(rng, style, want, transition)))
     return schedule
 
 
@@ -175,7 +175,7 @@ def _corpus_schedule(
         if schedule and schedule[-1][0].name == name and len(names) > 1:
             order.append(name)
             continue
-        action, duration = ACTION_FAMILIES[name].draw(rng, style, None, transition)
+        action, duration = ACTION_FAMILIES[name].draw(DrawContext(rng, style, None, transition))
         schedule.append((action, duration))
         total += duration
     return schedule

@@ -11,15 +11,13 @@ import numpy as np
 from meva.motion.synthetic.action import (
     Action,
     ActionPose,
+    DrawContext,
     SegmentContext,
-    event_reps,
     keyframes,
     side_name,
     standing_pose,
     window,
 )
-from meva.motion.synthetic.locomotion import CONTINUOUS_SECONDS
-from meva.motion.synthetic.style import SubjectStyle
 
 RAISE_SECONDS = 0.55  # time to lift the arm into a gesture and to lower it again
 
@@ -37,14 +35,8 @@ class Idle(Action):
     phase0: float
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        d = rng.uniform(*CONTINUOUS_SECONDS) if duration is None else duration
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        d, rng = ctx.continuous_duration(), ctx.rng
         return cls(
             sway_hz=rng.uniform(0.15, 0.3),
             sway=rng.uniform(0.015, 0.04),
@@ -80,14 +72,8 @@ class Wave(Action):
     size: float
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        d = rng.uniform(*CONTINUOUS_SECONDS) if duration is None else duration
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        d, rng, style = ctx.continuous_duration(), ctx.rng, ctx.style
         side = style.dominant if rng.uniform() < 0.85 else 1 - style.dominant
         return cls(
             side=side,
@@ -152,15 +138,10 @@ class Reach(Action):
     NOMINAL = 2.0  # seconds per reach at tempo 1
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        rng, style = ctx.rng, ctx.style
         nominal = cls.NOMINAL / style.tempo
-        reps, scale, d = event_reps(duration, transition, nominal, rng, max_reps=2)
+        reps, scale, d = ctx.repetitions(nominal, max_reps=2)
         names = tuple(rng.choice(list(_REACH_TARGETS), size=reps))
         sides = tuple(
             int(style.dominant if rng.uniform() < 0.7 else 1 - style.dominant) for _ in range(reps)
@@ -206,14 +187,8 @@ class ArmCircles(Action):
     direction: float
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        d = rng.uniform(*CONTINUOUS_SECONDS) if duration is None else duration
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        d, rng, style = ctx.continuous_duration(), ctx.rng, ctx.style
         return cls(
             both=bool(rng.uniform() < 0.7),
             side=style.dominant,

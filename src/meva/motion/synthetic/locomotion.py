@@ -17,6 +17,7 @@ from meva.motion.synthetic.action import (
     Action,
     ActionPose,
     Commands,
+    DrawContext,
     SegmentContext,
     standing_pose,
     window,
@@ -24,7 +25,6 @@ from meva.motion.synthetic.action import (
 from meva.motion.synthetic.steps import MIN_SUPPORT, StepPlanner, Swing
 from meva.motion.synthetic.style import SubjectStyle
 
-CONTINUOUS_SECONDS = (2.5, 4.5)  # drawn length of a continuous action segment
 STANCE_REACH = 1.0  # longest stance travel, in standing pelvis heights
 BEHIND_REACH = 0.45  # furthest a planted foot trails the hip, in standing pelvis heights
 
@@ -138,14 +138,8 @@ class Walk(Action):
     )
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        d = rng.uniform(*CONTINUOUS_SECONDS) if duration is None else duration
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        d, rng = ctx.continuous_duration(), ctx.rng
         turn = np.radians(rng.uniform(-25.0, 25.0)) if rng.uniform() < 0.6 else 0.0
         return cls(pace=rng.uniform(0.8, 1.15), turn_rate=turn), d
 
@@ -211,14 +205,8 @@ class Run(Action):
     )
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        d = rng.uniform(*CONTINUOUS_SECONDS) if duration is None else duration
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        d, rng = ctx.continuous_duration(), ctx.rng
         turn = np.radians(rng.uniform(-20.0, 20.0)) if rng.uniform() < 0.4 else 0.0
         return cls(pace=rng.uniform(0.85, 1.15), turn_rate=turn), d
 
@@ -275,14 +263,8 @@ class SideStep(Action):
     direction: float
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        d = rng.uniform(*CONTINUOUS_SECONDS) if duration is None else duration
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        d, rng = ctx.continuous_duration(), ctx.rng
         return cls(speed=rng.uniform(0.3, 0.55), direction=float(rng.choice([-1.0, 1.0]))), d
 
     def commands(self, ctx: SegmentContext) -> Commands:
@@ -332,17 +314,12 @@ class Turn(Action):
     DUTY = 0.6
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        rng, duration = ctx.rng, ctx.duration
         angle = np.radians(rng.uniform(95.0, 180.0)) * rng.choice([-1.0, 1.0])
-        pad = transition + 0.3
+        pad = ctx.transition + 0.3
         if duration is None:
-            turn_seconds = abs(angle) / np.radians(rng.uniform(75.0, 110.0)) / style.tempo
+            turn_seconds = abs(angle) / np.radians(rng.uniform(75.0, 110.0)) / ctx.style.tempo
             duration = turn_seconds + pad
         else:
             turn_seconds = duration - pad

@@ -17,8 +17,8 @@ from meva.motion.synthetic.action import (
     Action,
     ActionPose,
     Commands,
+    DrawContext,
     SegmentContext,
-    event_reps,
     keyframes,
     ramp,
     standing_pose,
@@ -33,7 +33,6 @@ from meva.motion.synthetic.anatomy import (
     rot_x,
 )
 from meva.motion.synthetic.steps import StepPlanner, Swing
-from meva.motion.synthetic.style import SubjectStyle
 
 GRAVITY = 9.81
 
@@ -73,18 +72,12 @@ class Squat(Action):
     NOMINAL = 2.2
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        style = ctx.style
         nominal = cls.NOMINAL / style.tempo
-        reps, scale, d = event_reps(duration, transition, nominal, rng, max_reps=3)
-        return cls(
-            reps=reps, rep_seconds=nominal * scale, depth=style.squat_depth * rng.uniform(0.85, 1.1)
-        ), d
+        reps, scale, d = ctx.repetitions(nominal, max_reps=3)
+        depth = style.squat_depth * ctx.rng.uniform(0.85, 1.1)
+        return cls(reps=reps, rep_seconds=nominal * scale, depth=depth), d
 
     def plan_steps(self, ctx: SegmentContext, planner: StepPlanner) -> None:
         planner.settle(ctx.start, width=SQUAT_WIDTH, toe_out=SQUAT_TOE_OUT)
@@ -120,17 +113,12 @@ class SitStand(Action):
     seat: float  # seat height as a fraction of standing pelvis height
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        rng, style = ctx.rng, ctx.style
         down = rng.uniform(1.0, 1.5) / style.tempo
         up = rng.uniform(1.0, 1.4) / style.tempo
         seated = rng.uniform(0.6, 1.5)
-        _, scale, d = event_reps(duration, transition, down + up + seated, rng, max_reps=1)
+        _, scale, d = ctx.repetitions(down + up + seated, max_reps=1)
         return cls(down * scale, seated * scale, up * scale, rng.uniform(0.55, 0.62)), d
 
     def pose(self, ctx: SegmentContext) -> ActionPose:
@@ -203,15 +191,10 @@ class Kick(Action):
     SHIFT = 0.3  # seconds to move the weight over the standing leg
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        rng, style = ctx.rng, ctx.style
         nominal = cls.NOMINAL / style.tempo
-        reps, scale, d = event_reps(duration, transition, nominal, rng, max_reps=2)
+        reps, scale, d = ctx.repetitions(nominal, max_reps=2)
         side = style.dominant if rng.uniform() < 0.8 else 1 - style.dominant
         height = np.radians(rng.uniform(55.0, 85.0)) * min(style.amplitude, 1.05)
         return cls(side, reps, nominal * scale, float(height), bool(rng.uniform() < 0.5)), d
@@ -306,20 +289,15 @@ class Jump(Action):
     LAND_PITCH = np.radians(20.0)
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        rng, style = ctx.rng, ctx.style
         height = style.jump_height * rng.uniform(0.85, 1.1)
         crouch, absorb = rng.uniform(0.15, 0.25), rng.uniform(0.1, 0.18)
         crouch_s, recover_s = 0.5 / style.tempo, 0.6 / style.tempo
         v0 = np.sqrt(2 * GRAVITY * height)
         nominal = crouch_s + 2 * (crouch + 0.07) / v0 + 2 * v0 / GRAVITY
         nominal += 2 * (0.07 + absorb) / v0 + recover_s
-        reps, scale, d = event_reps(duration, transition, nominal, rng, max_reps=2)
+        reps, scale, d = ctx.repetitions(nominal, max_reps=2)
         distance = rng.uniform(0.2, 0.7) if rng.uniform() < 0.5 else 0.0
         return cls(reps, height, distance, crouch, absorb, crouch_s * scale, recover_s * scale), d
 

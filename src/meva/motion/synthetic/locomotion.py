@@ -9,7 +9,9 @@ The root speed, turning rate and cadence are the action's commands.
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from dataclasses import dataclass, replace
+from typing import ClassVar
 
 import numpy as np
 
@@ -33,7 +35,8 @@ BEHIND_REACH = 0.45  # furthest a planted foot trails the hip, in standing pelvi
 class GaitSteps:
     """Footstep shape of a gait: stance fraction ``duty``; swing ``lift`` (m); heel-strike
     pitch ``pitch_in`` (rad, negative = toes up) easing flat over ``settle_in`` s; push-off
-    pitch ``pitch_out`` over the last ``rise_fraction`` of the stance; stance ``width``."""
+    pitch ``pitch_out`` over the last ``rise_fraction`` of the stance; stance ``width``; each
+    footprint under the hip at ``under_hip`` of its stance."""
 
     duty: float
     lift: float
@@ -45,16 +48,40 @@ class GaitSteps:
     under_hip: float = 0.5
 
 
+# Each stepping family's footsteps, in GaitSteps' order: duty, lift (m; walking: the subject's
+# step height), pitch_in, settle_in (s), pitch_out, rise_fraction, width (× the subject's stance
+# width), under_hip (footprint under the hip at this fraction of the stance).
+GAITS = {
+    "walk": GaitSteps(0.62, 0.0, np.radians(-14.0), 0.1, np.radians(55.0), 0.45, 0.9, 0.4),
+    "run": GaitSteps(0.36, 0.2, np.radians(-4.0), 0.05, np.radians(40.0), 0.45, 0.7, 0.4),
+    "side_step": GaitSteps(0.66, 0.05, 0.0, 0.0, np.radians(12.0), 0.3, 1.15),
+    "turn": GaitSteps(0.6, 0.05, 0.0, 0.0, np.radians(10.0), 0.3, 1.0),
+}
+
+
+def subject_steps(family: str, ctx: SegmentContext) -> GaitSteps:
+    """``family``'s footsteps for the segment's subject (its stance width scaled by theirs)."""
+    gait = GAITS[family]
+    return replace(gait, width=gait.width * ctx.style.stance_width)
+
+
 def plan_gait(
-    ctx: SegmentContext, planner: StepPlanner, gait: GaitSteps, t_from: float, t_to: float
+    ctx: SegmentContext,
+    planner: StepPlanner,
+    gait: GaitSteps,
+    t_from: float | None = None,
+    t_to: float | None = None,
 ) -> None:
-    """Add the phase-timed steps of both feet whose lift-off falls in [``t_from``, ``t_to``).
+    """Add the phase-timed steps of both feet whose lift-off falls in [``t_from``, ``t_to``)
+    (default: from a quarter transition before the segment's start to its end).
 
     A foot lands at each integer phase (the right foot half a cycle later) and lifts when the
     clip's blended duty has elapsed — or earlier, once the root has passed the footprint by
     ``BEHIND_REACH`` pelvis heights (speeding up must not leave a foot stretched behind). Each
     footprint is placed under the hip at ``under_hip`` of the stance.
     """
+    t_from = ctx.start - 0.25 * ctx.transition if t_from is None else t_from
+    t_to = ctx.end if t_to is None else t_to
     phase_from = float(np.interp(t_from, ctx.clip_times, ctx.clip_phase))
     phase_to = float(np.interp(t_to, ctx.clip_times, ctx.clip_phase))
     rate = np.gradient(ctx.clip_phase, ctx.clip_times)
@@ -114,43 +141,38 @@ def _gait_upper_body(
 
 
 @dataclass(frozen=True)
-class Walk(Action):
-    """Walking forward, straight or along a gentle curve (``turn_rate`` rad/s).
+class _ForwardGait(Action):
+    """Walking or running forward, straight or along a gentle curve (``turn_rate`` rad/s);
+    ``pace`` scales the subject's usual speed.
 
-    ``pace`` scales the subject's usual speed; cadence and stride each grow with its square root.
+    A subclass (not itself decorated: it adds no fields) names its family and gives its
+    ``PACE`` range, how often it curves (``TURN_CHANCE``) and at most how fast (``MAX_TURN``,
+    °/s), and its cadence and speed.
     """
 
-    name = "walk"
     continuous = True
     moves = True
     pace: float
     turn_rate: float
 
-    GAIT = GaitSteps(
-        duty=0.62,
-        lift=0.0,
-        pitch_in=np.radians(-14.0),
-        settle_in=0.1,
-        pitch_out=np.radians(55.0),
-        rise_fraction=0.45,
-        width=0.9,
-        under_hip=0.4,
-    )
+    PACE: ClassVar[tuple[float, float]]
+    TURN_CHANCE: ClassVar[float]
+    MAX_TURN: ClassVar[float]
 
     @classmethod
     def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
         d, rng = ctx.continuous_duration(), ctx.rng
-        turn = np.radians(rng.uniform(-25.0, 25.0)) if rng.uniform() < 0.6 else 0.0
-        return cls(pace=rng.uniform(0.8, 1.15), turn_rate=turn), d
+        curves = rng.uniform() < cls.TURN_CHANCE
+        turn = np.radians(rng.uniform(-cls.MAX_TURN, cls.MAX_TURN)) if curves else 0.0
+        return cls(pace=rng.uniform(*cls.PACE), turn_rate=turn), d
 
+    @abstractmethod
     def cadence(self, style: SubjectStyle) -> float:
         """Gait cycles per second."""
-        return style.walk_cadence * np.sqrt(self.pace)
 
+    @abstractmethod
     def speed(self, ctx: SegmentContext) -> float:
         """Forward speed, m/s: stride (scaled by the body) times cadence."""
-        stride = ctx.style.walk_stride * np.sqrt(self.pace) * ctx.rig.stand_height
-        return stride * self.cadence(ctx.style)
 
     def commands(self, ctx: SegmentContext) -> Commands:
         m = ctx.times.shape[0]
@@ -159,14 +181,32 @@ class Walk(Action):
             np.zeros(m),
             np.full(m, self.turn_rate),
             np.full(m, self.cadence(ctx.style)),
-            np.full(m, self.GAIT.duty),
+            np.full(m, GAITS[self.name].duty),
         )
 
     def plan_steps(self, ctx: SegmentContext, planner: StepPlanner) -> None:
-        gait = replace(
-            self.GAIT, lift=ctx.style.step_height, width=self.GAIT.width * ctx.style.stance_width
-        )
-        plan_gait(ctx, planner, gait, ctx.start - 0.25 * ctx.transition, ctx.end)
+        plan_gait(ctx, planner, subject_steps(self.name, ctx))
+
+
+class Walk(_ForwardGait):
+    """Walking forward: heel strike and toe-off, arm swing, pelvis sway; cadence and stride
+    each grow with the square root of ``pace``."""
+
+    name = "walk"
+    PACE = (0.8, 1.15)
+    TURN_CHANCE = 0.6
+    MAX_TURN = 25.0
+
+    def cadence(self, style: SubjectStyle) -> float:
+        return style.walk_cadence * np.sqrt(self.pace)
+
+    def speed(self, ctx: SegmentContext) -> float:
+        stride = ctx.style.walk_stride * np.sqrt(self.pace) * ctx.rig.stand_height
+        return stride * self.cadence(ctx.style)
+
+    def plan_steps(self, ctx: SegmentContext, planner: StepPlanner) -> None:
+        gait = replace(subject_steps(self.name, ctx), lift=ctx.style.step_height)
+        plan_gait(ctx, planner, gait)
 
     def pose(self, ctx: SegmentContext) -> ActionPose:
         style = ctx.style
@@ -183,55 +223,20 @@ class Walk(Action):
         return pose
 
 
-@dataclass(frozen=True)
-class Run(Action):
-    """Running forward: flight phases, bent elbows, forward lean (``pace`` as for walking)."""
+class Run(_ForwardGait):
+    """Running forward: flight phases, bent elbows, forward lean."""
 
     name = "run"
-    continuous = True
-    moves = True
-    pace: float
-    turn_rate: float
-
-    GAIT = GaitSteps(
-        duty=0.36,
-        lift=0.2,
-        pitch_in=np.radians(-4.0),
-        settle_in=0.05,
-        pitch_out=np.radians(40.0),
-        rise_fraction=0.45,
-        width=0.7,
-        under_hip=0.4,
-    )
-
-    @classmethod
-    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
-        d, rng = ctx.continuous_duration(), ctx.rng
-        turn = np.radians(rng.uniform(-20.0, 20.0)) if rng.uniform() < 0.4 else 0.0
-        return cls(pace=rng.uniform(0.85, 1.15), turn_rate=turn), d
+    PACE = (0.85, 1.15)
+    TURN_CHANCE = 0.4
+    MAX_TURN = 20.0
 
     def cadence(self, style: SubjectStyle) -> float:
-        """Gait cycles per second."""
         return style.run_cadence * self.pace**0.3
 
     def speed(self, ctx: SegmentContext) -> float:
-        """Forward speed, m/s."""
         stride = ctx.style.run_stride * self.pace**0.7 * ctx.rig.stand_height
         return stride * self.cadence(ctx.style)
-
-    def commands(self, ctx: SegmentContext) -> Commands:
-        m = ctx.times.shape[0]
-        return Commands(
-            np.full(m, self.speed(ctx)),
-            np.zeros(m),
-            np.full(m, self.turn_rate),
-            np.full(m, self.cadence(ctx.style)),
-            np.full(m, self.GAIT.duty),
-        )
-
-    def plan_steps(self, ctx: SegmentContext, planner: StepPlanner) -> None:
-        gait = replace(self.GAIT, width=self.GAIT.width * ctx.style.stance_width)
-        plan_gait(ctx, planner, gait, ctx.start - 0.25 * ctx.transition, ctx.end)
 
     def pose(self, ctx: SegmentContext) -> ActionPose:
         style = ctx.style
@@ -245,7 +250,7 @@ class Run(Action):
         ch.sh_flex_l += np.radians(10.0)
         ch.sh_flex_r += np.radians(10.0)
         # Lowest at mid-stance (phase duty/2 and duty/2 + 0.5), highest in flight.
-        bounce = np.cos(4 * np.pi * (ctx.phase - 0.5 * self.GAIT.duty))
+        bounce = np.cos(4 * np.pi * (ctx.phase - 0.5 * GAITS[self.name].duty))
         pose.pelvis_height[:] = ctx.rig.stand_height - 0.06 - 0.035 * bounce
         pose.offset[:, 0] = 0.4 * style.pelvis_sway * np.cos(2 * np.pi * (ctx.phase - 0.18))
         return pose
@@ -258,7 +263,6 @@ class SideStep(Action):
     name = "side_step"
     continuous = True
     moves = True
-    DUTY = 0.66
     speed: float
     direction: float
 
@@ -274,20 +278,11 @@ class SideStep(Action):
             np.full(m, self.direction * self.speed),
             np.zeros(m),
             np.full(m, 1.05 * ctx.style.walk_cadence),
-            np.full(m, self.DUTY),
+            np.full(m, GAITS[self.name].duty),
         )
 
     def plan_steps(self, ctx: SegmentContext, planner: StepPlanner) -> None:
-        gait = GaitSteps(
-            duty=self.DUTY,
-            lift=0.05,
-            pitch_in=0.0,
-            settle_in=0.0,
-            pitch_out=np.radians(12.0),
-            rise_fraction=0.3,
-            width=1.15 * ctx.style.stance_width,
-        )
-        plan_gait(ctx, planner, gait, ctx.start - 0.25 * ctx.transition, ctx.end)
+        plan_gait(ctx, planner, subject_steps(self.name, ctx))
 
     def pose(self, ctx: SegmentContext) -> ActionPose:
         pose = standing_pose(ctx)
@@ -311,7 +306,6 @@ class Turn(Action):
     turn_seconds: float
 
     RAMP = 0.35  # seconds to reach and to leave the full turning rate
-    DUTY = 0.6
 
     @classmethod
     def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
@@ -340,20 +334,16 @@ class Turn(Action):
         area = np.trapezoid(self._profile(ctx, fine), fine)
         rate = self.angle * self._profile(ctx, ctx.local) / area
         return Commands(
-            np.zeros(m), np.zeros(m), rate, np.full(m, 1.0 * ctx.style.tempo), np.full(m, self.DUTY)
+            np.zeros(m),
+            np.zeros(m),
+            rate,
+            np.full(m, 1.0 * ctx.style.tempo),
+            np.full(m, GAITS[self.name].duty),
         )
 
     def plan_steps(self, ctx: SegmentContext, planner: StepPlanner) -> None:
         t0 = ctx.start + 0.5 * ctx.transition + 0.15
-        gait = GaitSteps(
-            duty=self.DUTY,
-            lift=0.05,
-            pitch_in=0.0,
-            settle_in=0.0,
-            pitch_out=np.radians(10.0),
-            rise_fraction=0.3,
-            width=ctx.style.stance_width,
-        )
+        gait = subject_steps(self.name, ctx)
         plan_gait(ctx, planner, gait, t0 - 0.1, t0 + self.turn_seconds - 0.2)
 
     def pose(self, ctx: SegmentContext) -> ActionPose:

@@ -435,6 +435,8 @@ def test_generate_clip_defaults_and_custom_style(body: BodyModel) -> None:
     style = sample_subject(np.random.default_rng(7), "custom")
     custom = generate_clip(["idle"], [1.0], style=style, body=body)
     assert custom.subject == "custom" and np.array_equal(custom.betas, style.betas)
+    with pytest.raises(TypeError, match="sede"):  # its keywords are generate_annotated_clip's
+        generate_clip(["idle"], [1.0], sede=1, body=body)
 
 
 @pytest.mark.parametrize(

@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import zlib
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -116,29 +117,13 @@ def generate_annotated_clip(
 
 
 def generate_clip(
-    actions: Sequence[str],
-    durations: Sequence[float] | None = None,
-    *,
-    seed: int = 0,
-    style: SubjectStyle | None = None,
-    body: BodyModel | None = None,
-    initial_heading: float = 0.0,
-    transition_seconds: float = 0.5,
-    fps: float = CANONICAL_FPS,
-    name: str | None = None,
+    actions: Sequence[str], durations: Sequence[float] | None = None, **options: Any
 ) -> MotionClip:
-    """Generate one clip performing ``actions`` in order (see :func:`generate_annotated_clip`)."""
-    return generate_annotated_clip(
-        actions,
-        durations,
-        seed=seed,
-        style=style,
-        body=body,
-        initial_heading=initial_heading,
-        transition_seconds=transition_seconds,
-        fps=fps,
-        name=name,
-    ).clip
+    """Generate one clip performing ``actions`` in order: the clip of
+    :func:`generate_annotated_clip`, whose keywords ``options`` takes (``seed``, ``style``,
+    ``body``, ``initial_heading``, ``transition_seconds``, ``fps``, ``name``; a misspelt one
+    raises TypeError there)."""
+    return generate_annotated_clip(actions, durations, **options).clip
 
 
 def _split_code(split: str) -> int:

@@ -102,6 +102,16 @@ class Squat(Action):
         return pose
 
 
+# The pelvis drop, the hips' shift back and the trunk's lean while sitting: (fraction of the
+# sitting down, value there), value while seated, (fraction of the standing up, value there).
+# The hips go back before they go down; standing up, the trunk leans first, then lifts.
+_SIT_CURVES = (
+    ((0.3, 0.15), 1.0, (0.4, 0.92)),
+    ((0.6, 0.8), 1.0, (0.45, 0.85)),
+    ((0.65, 1.0), 0.25, (0.4, 1.1)),
+)
+
+
 @dataclass(frozen=True)
 class SitStand(Action):
     """Sitting down on an (invisible) chair, resting, and standing up again."""
@@ -121,51 +131,37 @@ class SitStand(Action):
         _, scale, d = ctx.repetitions(down + up + seated, max_reps=1)
         return cls(down * scale, seated * scale, up * scale, rng.uniform(0.55, 0.62)), d
 
-    def pose(self, ctx: SegmentContext) -> ActionPose:
-        pose = standing_pose(ctx)
-        ch, t, rig = pose.channels, ctx.local, ctx.rig
+    def _times(self, ctx: SegmentContext) -> tuple[float, float, float, float]:
+        """Local times: sitting down starts, seated, standing up starts, standing again."""
         a = ctx.active[0]
         b = a + self.down_seconds
         c = b + self.seated_seconds
-        e = c + self.up_seconds
+        return a, b, c, c + self.up_seconds
+
+    def _curve(
+        self,
+        t: np.ndarray,
+        times: tuple[float, float, float, float],
+        down: tuple[float, float],
+        hold: float,
+        up: tuple[float, float],
+    ) -> np.ndarray:
+        """A 0 → ``hold`` (seated) → 0 curve through (fraction of the way, value) ``down`` while
+        sitting down and ``up`` while standing up."""
+        a, b, c, e = times
+        down_key = (a + down[0] * self.down_seconds, down[1])
+        up_key = (c + up[0] * self.up_seconds, up[1])
+        return keyframes(t, [(a, 0.0), down_key, (b, hold), (c, hold), up_key, (e, 0.0)])
+
+    def pose(self, ctx: SegmentContext) -> ActionPose:
+        pose = standing_pose(ctx)
+        ch, t, rig = pose.channels, ctx.local, ctx.rig
+        times = self._times(ctx)
+        height, shift, lean = (self._curve(t, times, *keys) for keys in _SIT_CURVES)
+        a, b, c, e = times
+        seated = keyframes(t, [(a, 0.0), (b, 1.0), (c, 1.0), (e, 0.0)])
         seat_drop = rig.stand_height * (1.0 - self.seat)
         back = 0.85 * float(np.linalg.norm(rig.offsets[4]))  # about a thigh length
-        down_d, up_d = self.down_seconds, self.up_seconds
-        # Hips go back before they go down; standing up, the trunk leans first, then lifts.
-        height = keyframes(
-            t,
-            [
-                (a, 0.0),
-                (a + 0.3 * down_d, 0.15),
-                (b, 1.0),
-                (c, 1.0),
-                (c + 0.4 * up_d, 0.92),
-                (e, 0.0),
-            ],
-        )
-        shift = keyframes(
-            t,
-            [
-                (a, 0.0),
-                (a + 0.6 * down_d, 0.8),
-                (b, 1.0),
-                (c, 1.0),
-                (c + 0.45 * up_d, 0.85),
-                (e, 0.0),
-            ],
-        )
-        lean = keyframes(
-            t,
-            [
-                (a, 0.0),
-                (a + 0.65 * down_d, 1.0),
-                (b, 0.25),
-                (c, 0.25),
-                (c + 0.4 * up_d, 1.1),
-                (e, 0.0),
-            ],
-        )
-        seated = keyframes(t, [(a, 0.0), (b, 1.0), (c, 1.0), (e, 0.0)])
         pose.pelvis_height -= seat_drop * height
         pose.offset[:, 1] -= back * shift
         ch.pelvis_pitch += np.radians(22.0) * lean
@@ -189,6 +185,9 @@ class Kick(Action):
 
     NOMINAL = 1.5
     SHIFT = 0.3  # seconds to move the weight over the standing leg
+    # One kick's hip flexion (× height) and knee flexion (°) over its lift-to-land time (0 to 1).
+    HIP_KEYS = ((0.0, 0.0), (0.35, 0.8), (0.48, 1.0), (0.6, 0.95), (1.0, 0.0))
+    KNEE_KEYS = ((0.0, 5.0), (0.3, 100.0), (0.46, 8.0), (0.56, 12.0), (0.72, 95.0), (1.0, 5.0))
 
     @classmethod
     def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
@@ -217,10 +216,10 @@ class Kick(Action):
                 Swing(0.08),
             )
 
-    def pose(self, ctx: SegmentContext) -> ActionPose:
-        pose = standing_pose(ctx)
-        ch, t = pose.channels, ctx.local
-        t0 = ctx.active[0]
+    def _curves(self, ctx: SegmentContext) -> tuple[np.ndarray, ...]:
+        """Over the segment's frames, summed over the kicks: hip flexion, knee flexion and ankle
+        point of the kicking leg (rad), how much it follows them, and the weight shift."""
+        t, t0 = ctx.local, ctx.active[0]
         m = t.shape[0]
         hip_flex, knee, ankle, weight = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)
         shift = np.zeros(m)
@@ -228,24 +227,20 @@ class Kick(Action):
             a, b = self._kick_window(ctx, k)
             d = b - a
             u = np.clip((t - a) / d, 0.0, 1.0)
-            hip_flex += (
-                self.height
-                * keyframes(u, [(0.0, 0.0), (0.35, 0.8), (0.48, 1.0), (0.6, 0.95), (1.0, 0.0)])
-                * ((t >= a) & (t <= b))
-            )
-            knee += (
-                np.radians(1.0)
-                * keyframes(
-                    u,
-                    [(0.0, 5.0), (0.3, 100.0), (0.46, 8.0), (0.56, 12.0), (0.72, 95.0), (1.0, 5.0)],
-                )
-                * ((t >= a) & (t <= b))
-            )
+            inside = (t >= a) & (t <= b)
+            hip_flex += self.height * keyframes(u, self.HIP_KEYS) * inside
+            knee += np.radians(1.0) * keyframes(u, self.KNEE_KEYS) * inside
             ankle += np.radians(25.0) * window(t, a + 0.2 * d, b - 0.35 * d, 0.12 * d)
             weight += window(t, a, b, 0.12 * d)
             shift += window(
                 t, t0 + k * self.rep_seconds, t0 + (k + 1) * self.rep_seconds, self.SHIFT
             )
+        return hip_flex, knee, ankle, weight, shift
+
+    def pose(self, ctx: SegmentContext) -> ActionPose:
+        pose = standing_pose(ctx)
+        ch = pose.channels
+        hip_flex, knee, ankle, weight, shift = self._curves(ctx)
         sign = 1.0 if self.side == 0 else -1.0
         stance_x = abs(ctx.rig.joints[ANKLE[0], 0]) * ctx.style.stance_width
         pose.offset[:, 0] = -sign * 0.85 * stance_x * shift

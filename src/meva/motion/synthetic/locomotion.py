@@ -102,24 +102,42 @@ def plan_gait(
             t_lift = max(t_lift, planner.current(side).t0 + MIN_SUPPORT)
             if t_land <= t_lift + 0.05:
                 continue
-            cadence = float(np.interp(t_land, ctx.clip_times, rate))
-            duty = float(np.interp(t_land, ctx.clip_times, ctx.clip_duty))
-            stance = duty / max(cadence, 1e-3)
-            mid = t_land + gait.under_hip * stance
-            previous = t_lift - planner.current(side).t0
-            done = planner.step(
-                side,
-                t_lift,
-                t_land,
-                planner.nominal(side, mid, gait.width),
-                Swing(gait.lift),
-                pitch_out=gait.pitch_out,
-                rise_out=gait.rise_fraction * min(previous, stance),
-                pitch_in=gait.pitch_in,
-                settle_in=min(gait.settle_in, 0.3 * stance),
-            )
-            if done:
+            mid = _gait_step(ctx, planner, gait, side, t_lift, t_land, rate)
+            if mid is not None:
                 placed_at = mid
+
+
+def _gait_step(
+    ctx: SegmentContext,
+    planner: StepPlanner,
+    gait: GaitSteps,
+    side: int,
+    t_lift: float,
+    t_land: float,
+    rate: np.ndarray,
+) -> float | None:
+    """Step ``side`` from ``t_lift`` to ``t_land`` onto its footprint under the hip at
+    ``under_hip`` of the coming stance (the gait phase advancing at ``rate`` (n,) cycles/s).
+
+    Returns the time the footprint is placed for, or None when the foot could not lift.
+    """
+    cadence = float(np.interp(t_land, ctx.clip_times, rate))
+    duty = float(np.interp(t_land, ctx.clip_times, ctx.clip_duty))
+    stance = duty / max(cadence, 1e-3)
+    mid = t_land + gait.under_hip * stance
+    previous = t_lift - planner.current(side).t0
+    done = planner.step(
+        side,
+        t_lift,
+        t_land,
+        planner.nominal(side, mid, gait.width),
+        Swing(gait.lift),
+        pitch_out=gait.pitch_out,
+        rise_out=gait.rise_fraction * min(previous, stance),
+        pitch_in=gait.pitch_in,
+        settle_in=min(gait.settle_in, 0.3 * stance),
+    )
+    return mid if done else None
 
 
 def _gait_upper_body(

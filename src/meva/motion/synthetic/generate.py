@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import zlib
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -166,6 +166,46 @@ def _corpus_schedule(
     return schedule
 
 
+def _check_corpus_sizes(clips_per_subject: int, seconds: float, transition: float) -> None:
+    if clips_per_subject < 1:
+        raise ValueError(f"clips_per_subject: expected ≥ 1, got {clips_per_subject}")
+    if not seconds > transition:
+        raise ValueError(f"seconds: expected > transition_seconds, got {seconds}")
+
+
+def _clip_stream(seed: int, split: str, index: int) -> np.random.Generator:
+    """The random stream of subject ``index``'s clips, apart from the one that drew its style."""
+    return np.random.default_rng(np.random.SeedSequence([seed, _split_code(split), index, 1]))
+
+
+def _subject_clips(
+    style: SubjectStyle,
+    rig: BodyRig,
+    rng: np.random.Generator,
+    names: Sequence[str],
+    count: int,
+    seconds: float,
+    transition: float,
+) -> Iterator[MotionClip]:
+    """One subject's ``count`` corpus clips of ``seconds``, drawn from its stream ``rng``, the
+    families taken in turn from one shuffled cycle over all its clips."""
+    order: list[str] = []
+    for c in range(count):
+        schedule = _corpus_schedule(rng, names, order, style, seconds, transition)
+        annotated = synthesize(
+            schedule,
+            style,
+            rig,
+            fps=CANONICAL_FPS,
+            transition=transition,
+            heading0=float(rng.uniform(0, 2 * np.pi)),
+            phase0=float(rng.uniform()),
+            name=f"{style.subject}-c{c:02d}",
+            num_frames=round(seconds * CANONICAL_FPS),
+        )
+        yield annotated.clip
+
+
 def synthetic_corpus(
     split: str,
     seed: int = 0,
@@ -186,14 +226,9 @@ def synthetic_corpus(
     counts = dict(DEFAULT_SUBJECTS if subjects_per_split is None else subjects_per_split)
     if split not in counts:
         raise ValueError(f"split: expected one of {sorted(counts)}, got {split!r}")
-    if clips_per_subject < 1:
-        raise ValueError(f"clips_per_subject: expected ≥ 1, got {clips_per_subject}")
-    if not seconds > transition_seconds:
-        raise ValueError(f"seconds: expected > transition_seconds, got {seconds}")
+    _check_corpus_sizes(clips_per_subject, seconds, transition_seconds)
     names = _check_actions(list(ACTION_FAMILIES) if actions is None else actions)
     body = body or BodyModel.builtin()
-    fps = CANONICAL_FPS
-    num_frames = round(seconds * fps)
     clips = []
     styles = subject_styles(split, seed, counts[split])
     with tqdm(
@@ -201,25 +236,11 @@ def synthetic_corpus(
     ) as bar:
         for index, style in enumerate(styles):
             rig = BodyRig.from_body(body, style.betas)
-            # The subject's clips: a stream of its own, apart from the one that drew its style.
-            rng = np.random.default_rng(
-                np.random.SeedSequence([seed, _split_code(split), index, 1])
-            )
-            order: list[str] = []
-            for c in range(clips_per_subject):
-                schedule = _corpus_schedule(rng, names, order, style, seconds, transition_seconds)
-                annotated = synthesize(
-                    schedule,
-                    style,
-                    rig,
-                    fps=fps,
-                    transition=transition_seconds,
-                    heading0=float(rng.uniform(0, 2 * np.pi)),
-                    phase0=float(rng.uniform()),
-                    name=f"{style.subject}-c{c:02d}",
-                    num_frames=num_frames,
-                )
-                clips.append(annotated.clip)
+            rng = _clip_stream(seed, split, index)
+            for clip in _subject_clips(
+                style, rig, rng, names, clips_per_subject, seconds, transition_seconds
+            ):
+                clips.append(clip)
                 bar.update()
     log.info(
         "Synthetic corpus <motion.split=%s>: %d clips of %.1f s from %d subjects",

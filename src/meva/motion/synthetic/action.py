@@ -45,6 +45,12 @@ class DrawContext:
         """The wanted duration, else a continuous segment's, drawn from ``CONTINUOUS_SECONDS``."""
         return self.rng.uniform(*CONTINUOUS_SECONDS) if self.duration is None else self.duration
 
+    def side(self, dominant: float) -> int:
+        """A side (0 left, 1 right) for a one-armed or one-legged action: the subject's dominant
+        one with probability ``dominant``, else the other."""
+        style = self.style
+        return int(style.dominant if self.rng.uniform() < dominant else 1 - style.dominant)
+
     def repetitions(self, nominal: float, max_reps: int) -> tuple[int, float, float]:
         """Repetitions of an event of ``nominal`` length that fit the segment.
 

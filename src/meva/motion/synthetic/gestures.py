@@ -24,7 +24,11 @@ RAISE_SECONDS = 0.55  # time to lift the arm into a gesture and to lower it agai
 
 @dataclass(frozen=True)
 class Idle(Action):
-    """Standing: slow weight shifts, looking around, breathing."""
+    """Standing: slow weight shifts, looking around, breathing.
+
+    The pelvis shifts sideways by up to ``sway`` (m) at ``sway_hz``, the head turns by up to
+    ``look`` (rad) at ``look_hz``; ``phase0`` (rad) sets where both cycles start.
+    """
 
     name = "idle"
     continuous = True
@@ -62,7 +66,8 @@ class Idle(Action):
 
 @dataclass(frozen=True)
 class Wave(Action):
-    """Waving with the dominant hand: forearm up and rocking (``overhead``: whole arm up)."""
+    """Waving, usually with the dominant hand: forearm up and rocking (``overhead``: the whole
+    arm up). ``side`` is the waving arm (0 left, 1 right), rocking at ``hz`` by ``size`` (rad)."""
 
     name = "wave"
     continuous = True
@@ -74,9 +79,8 @@ class Wave(Action):
     @classmethod
     def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
         d, rng, style = ctx.continuous_duration(), ctx.rng, ctx.style
-        side = style.dominant if rng.uniform() < 0.85 else 1 - style.dominant
         return cls(
-            side=side,
+            side=ctx.side(0.85),
             overhead=bool(rng.uniform() < 0.35),
             hz=rng.uniform(1.4, 2.4) * style.tempo,
             size=np.radians(rng.uniform(15.0, 28.0)) * style.amplitude,
@@ -128,7 +132,8 @@ _REACH_TARGETS = {
 
 @dataclass(frozen=True)
 class Reach(Action):
-    """Reaching out with one arm (forward, up, to the side or low) and back, ``reps`` times."""
+    """Reaching out with one arm and back, once per entry of ``directions`` (forward, up, to the
+    side or low) with the arm in ``sides`` (0 left, 1 right), each reach ``rep_seconds`` long."""
 
     name = "reach"
     directions: tuple[str, ...]
@@ -143,9 +148,7 @@ class Reach(Action):
         nominal = cls.NOMINAL / style.tempo
         reps, scale, d = ctx.repetitions(nominal, max_reps=2)
         names = tuple(rng.choice(list(_REACH_TARGETS), size=reps))
-        sides = tuple(
-            int(style.dominant if rng.uniform() < 0.7 else 1 - style.dominant) for _ in range(reps)
-        )
+        sides = tuple(ctx.side(0.7) for _ in range(reps))
         return cls(directions=names, sides=sides, rep_seconds=nominal * scale), d
 
     def pose(self, ctx: SegmentContext) -> ActionPose:
@@ -176,7 +179,8 @@ class Reach(Action):
 
 @dataclass(frozen=True)
 class ArmCircles(Action):
-    """Arms out to the sides drawing circles (both arms, or one), forwards or backwards."""
+    """Arms out to the sides drawing circles: ``both`` arms or the ``side`` one, ``hz`` circles
+    per second of ``radius`` (rad), ``direction`` ±1 forwards or backwards."""
 
     name = "arm_circles"
     continuous = True

@@ -276,7 +276,7 @@ class Run(_ForwardGait):
 
 @dataclass(frozen=True)
 class SideStep(Action):
-    """Stepping sideways (``direction`` +1 to the left, −1 to the right)."""
+    """Stepping sideways at ``speed`` (m/s), ``direction`` +1 to the left, −1 to the right."""
 
     name = "side_step"
     continuous = True
@@ -317,7 +317,8 @@ class SideStep(Action):
 
 @dataclass(frozen=True)
 class Turn(Action):
-    """Turning on the spot by ``angle`` (rad, positive to the left) with small steps."""
+    """Turning on the spot by ``angle`` (rad, positive to the left) with small steps, the turn
+    itself lasting ``turn_seconds``."""
 
     name = "turn"
     angle: float

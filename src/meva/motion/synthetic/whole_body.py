@@ -60,9 +60,28 @@ def _arm_channels(ch, key: str, value: np.ndarray, weight: np.ndarray) -> None:
         chan[:] = chan + weight * (value - chan)
 
 
+def _lower(
+    pose: ActionPose,
+    drop: np.ndarray,
+    back: np.ndarray,
+    tilt: tuple[float, float, float],
+    weight: np.ndarray,
+) -> None:
+    """Lower the pelvis by ``drop`` (m), move it back by ``back`` (m) and lean the trunk forward
+    by ``weight`` × ``tilt`` (pelvis pitch, spine flexion, neck extension keeping the head up;
+    rad)."""
+    pose.pelvis_height -= drop
+    pose.offset[:, 1] -= back
+    ch = pose.channels
+    ch.pelvis_pitch += tilt[0] * weight
+    ch.spine_flex += tilt[1] * weight
+    ch.neck_flex -= tilt[2] * weight
+
+
 @dataclass(frozen=True)
 class Squat(Action):
-    """Squatting down and up ``reps`` times, feet wide, arms forward for balance."""
+    """Squatting down and up ``reps`` times, ``rep_seconds`` each, feet wide, arms forward for
+    balance; the pelvis drops by ``depth`` standing pelvis heights."""
 
     name = "squat"
     reps: int
@@ -92,11 +111,8 @@ class Squat(Action):
             keys += [(a + 0.45 * r, 1.0), (a + 0.55 * r, 1.0), (a + r, 0.0)]
         depth = keyframes(t, keys)
         drop = self.depth * ctx.rig.stand_height
-        pose.pelvis_height -= drop * depth
-        pose.offset[:, 1] -= 0.5 * drop * depth
-        ch.pelvis_pitch += np.radians(28.0) * depth
-        ch.spine_flex += np.radians(12.0) * depth
-        ch.neck_flex -= np.radians(30.0) * depth
+        tilt = (np.radians(28.0), np.radians(12.0), np.radians(30.0))
+        _lower(pose, drop * depth, 0.5 * drop * depth, tilt, depth)
         _arm_channels(ch, "sh_flex", np.radians(80.0), depth)
         _arm_channels(ch, "elbow", np.radians(12.0), depth)
         return pose
@@ -114,13 +130,15 @@ _SIT_CURVES = (
 
 @dataclass(frozen=True)
 class SitStand(Action):
-    """Sitting down on an (invisible) chair, resting, and standing up again."""
+    """Sitting down on an (invisible) chair, resting, and standing up again, over
+    ``down_seconds``, ``seated_seconds`` and ``up_seconds``; the seat is ``seat`` standing pelvis
+    heights high."""
 
     name = "sit_stand"
     down_seconds: float
     seated_seconds: float
     up_seconds: float
-    seat: float  # seat height as a fraction of standing pelvis height
+    seat: float
 
     @classmethod
     def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
@@ -162,11 +180,8 @@ class SitStand(Action):
         seated = keyframes(t, [(a, 0.0), (b, 1.0), (c, 1.0), (e, 0.0)])
         seat_drop = rig.stand_height * (1.0 - self.seat)
         back = 0.85 * float(np.linalg.norm(rig.offsets[4]))  # about a thigh length
-        pose.pelvis_height -= seat_drop * height
-        pose.offset[:, 1] -= back * shift
-        ch.pelvis_pitch += np.radians(22.0) * lean
-        ch.spine_flex += np.radians(18.0) * lean
-        ch.neck_flex -= np.radians(25.0) * lean
+        tilt = (np.radians(22.0), np.radians(18.0), np.radians(25.0))
+        _lower(pose, seat_drop * height, back * shift, tilt, lean)
         _arm_channels(ch, "sh_flex", np.radians(30.0), seated)
         _arm_channels(ch, "elbow", np.radians(55.0), seated)
         return pose
@@ -174,13 +189,17 @@ class SitStand(Action):
 
 @dataclass(frozen=True)
 class Kick(Action):
-    """Front kicks with one leg: weight onto the other leg, chamber, snap, re-chamber, down."""
+    """Front kicks with one leg: weight onto the other leg, chamber, snap, re-chamber, down.
+
+    ``reps`` kicks of ``rep_seconds`` with leg ``side`` (0 left, 1 right), the hip flexing up to
+    ``height`` (rad); the arms held up in a ``guard``, or else out to the sides.
+    """
 
     name = "kick"
     side: int
     reps: int
     rep_seconds: float
-    height: float  # peak hip flexion, rad
+    height: float
     guard: bool
 
     NOMINAL = 1.5
@@ -194,7 +213,7 @@ class Kick(Action):
         rng, style = ctx.rng, ctx.style
         nominal = cls.NOMINAL / style.tempo
         reps, scale, d = ctx.repetitions(nominal, max_reps=2)
-        side = style.dominant if rng.uniform() < 0.8 else 1 - style.dominant
+        side = ctx.side(0.8)
         height = np.radians(rng.uniform(55.0, 85.0)) * min(style.amplitude, 1.05)
         return cls(side, reps, nominal * scale, float(height), bool(rng.uniform() < 0.5)), d
 

@@ -13,17 +13,17 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from meva.geometry.body import BodyModel
-from meva.motion import synthetic_anatomy as anatomy
 from meva.motion.clip import MotionClip
 from meva.motion.synthetic import (
     ACTION_FAMILIES,
     AnnotatedClip,
+    anatomy,
     generate_annotated_clip,
     generate_clip,
     synthetic_corpus,
 )
-from meva.motion.synthetic_rig import BodyRig, solve_leg
-from meva.motion.synthetic_style import sample_subject
+from meva.motion.synthetic.rig import BodyRig, solve_leg
+from meva.motion.synthetic.style import sample_subject
 
 FPS = 30.0
 L_ANKLE, R_ANKLE, L_WRIST, R_WRIST = 7, 8, 20, 21
@@ -435,6 +435,8 @@ def test_generate_clip_defaults_and_custom_style(body: BodyModel) -> None:
     style = sample_subject(np.random.default_rng(7), "custom")
     custom = generate_clip(["idle"], [1.0], style=style, body=body)
     assert custom.subject == "custom" and np.array_equal(custom.betas, style.betas)
+    with pytest.raises(TypeError, match="sede"):  # its keywords are generate_annotated_clip's
+        generate_clip(["idle"], [1.0], sede=1, body=body)
 
 
 @pytest.mark.parametrize(

@@ -8,25 +8,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meva.motion.synthetic_action import (
+from meva.motion.synthetic.action import (
     Action,
     ActionPose,
+    DrawContext,
     SegmentContext,
-    event_reps,
     keyframes,
     side_name,
     standing_pose,
     window,
 )
-from meva.motion.synthetic_locomotion import CONTINUOUS_SECONDS
-from meva.motion.synthetic_style import SubjectStyle
 
 RAISE_SECONDS = 0.55  # time to lift the arm into a gesture and to lower it again
 
 
 @dataclass(frozen=True)
 class Idle(Action):
-    """Standing: slow weight shifts, looking around, breathing."""
+    """Standing: slow weight shifts, looking around, breathing.
+
+    The pelvis shifts sideways by up to ``sway`` (m) at ``sway_hz``, the head turns by up to
+    ``look`` (rad) at ``look_hz``; ``phase0`` (rad) sets where both cycles start.
+    """
 
     name = "idle"
     continuous = True
@@ -37,14 +39,8 @@ class Idle(Action):
     phase0: float
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        d = rng.uniform(*CONTINUOUS_SECONDS) if duration is None else duration
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        d, rng = ctx.continuous_duration(), ctx.rng
         return cls(
             sway_hz=rng.uniform(0.15, 0.3),
             sway=rng.uniform(0.015, 0.04),
@@ -70,7 +66,8 @@ class Idle(Action):
 
 @dataclass(frozen=True)
 class Wave(Action):
-    """Waving with the dominant hand: forearm up and rocking (``overhead``: whole arm up)."""
+    """Waving, usually with the dominant hand: forearm up and rocking (``overhead``: the whole
+    arm up). ``side`` is the waving arm (0 left, 1 right), rocking at ``hz`` by ``size`` (rad)."""
 
     name = "wave"
     continuous = True
@@ -80,17 +77,10 @@ class Wave(Action):
     size: float
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        d = rng.uniform(*CONTINUOUS_SECONDS) if duration is None else duration
-        side = style.dominant if rng.uniform() < 0.85 else 1 - style.dominant
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        d, rng, style = ctx.continuous_duration(), ctx.rng, ctx.style
         return cls(
-            side=side,
+            side=ctx.side(0.85),
             overhead=bool(rng.uniform() < 0.35),
             hz=rng.uniform(1.4, 2.4) * style.tempo,
             size=np.radians(rng.uniform(15.0, 28.0)) * style.amplitude,
@@ -142,7 +132,8 @@ _REACH_TARGETS = {
 
 @dataclass(frozen=True)
 class Reach(Action):
-    """Reaching out with one arm (forward, up, to the side or low) and back, ``reps`` times."""
+    """Reaching out with one arm and back, once per entry of ``directions`` (forward, up, to the
+    side or low) with the arm in ``sides`` (0 left, 1 right), each reach ``rep_seconds`` long."""
 
     name = "reach"
     directions: tuple[str, ...]
@@ -152,19 +143,12 @@ class Reach(Action):
     NOMINAL = 2.0  # seconds per reach at tempo 1
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        rng, style = ctx.rng, ctx.style
         nominal = cls.NOMINAL / style.tempo
-        reps, scale, d = event_reps(duration, transition, nominal, rng, max_reps=2)
+        reps, scale, d = ctx.repetitions(nominal, max_reps=2)
         names = tuple(rng.choice(list(_REACH_TARGETS), size=reps))
-        sides = tuple(
-            int(style.dominant if rng.uniform() < 0.7 else 1 - style.dominant) for _ in range(reps)
-        )
+        sides = tuple(ctx.side(0.7) for _ in range(reps))
         return cls(directions=names, sides=sides, rep_seconds=nominal * scale), d
 
     def pose(self, ctx: SegmentContext) -> ActionPose:
@@ -195,7 +179,8 @@ class Reach(Action):
 
 @dataclass(frozen=True)
 class ArmCircles(Action):
-    """Arms out to the sides drawing circles (both arms, or one), forwards or backwards."""
+    """Arms out to the sides drawing circles: ``both`` arms or the ``side`` one, ``hz`` circles
+    per second of ``radius`` (rad), ``direction`` ±1 forwards or backwards."""
 
     name = "arm_circles"
     continuous = True
@@ -206,14 +191,8 @@ class ArmCircles(Action):
     direction: float
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
-        d = rng.uniform(*CONTINUOUS_SECONDS) if duration is None else duration
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        d, rng, style = ctx.continuous_duration(), ctx.rng, ctx.style
         return cls(
             both=bool(rng.uniform() < 0.7),
             side=style.dominant,

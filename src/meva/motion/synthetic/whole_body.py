@@ -13,18 +13,18 @@ from typing import NamedTuple
 
 import numpy as np
 
-from meva.motion.synthetic_action import (
+from meva.motion.synthetic.action import (
     Action,
     ActionPose,
     Commands,
+    DrawContext,
     SegmentContext,
-    event_reps,
     keyframes,
     ramp,
     standing_pose,
     window,
 )
-from meva.motion.synthetic_anatomy import (
+from meva.motion.synthetic.anatomy import (
     ANKLE,
     TOE,
     ankle_rotation,
@@ -32,8 +32,7 @@ from meva.motion.synthetic_anatomy import (
     knee_rotation,
     rot_x,
 )
-from meva.motion.synthetic_steps import StepPlanner, Swing
-from meva.motion.synthetic_style import SubjectStyle
+from meva.motion.synthetic.steps import StepPlanner, Swing
 
 GRAVITY = 9.81
 
@@ -61,9 +60,28 @@ def _arm_channels(ch, key: str, value: np.ndarray, weight: np.ndarray) -> None:
         chan[:] = chan + weight * (value - chan)
 
 
+def _lower(
+    pose: ActionPose,
+    drop: np.ndarray,
+    back: np.ndarray,
+    tilt: tuple[float, float, float],
+    weight: np.ndarray,
+) -> None:
+    """Lower the pelvis by ``drop`` (m), move it back by ``back`` (m) and lean the trunk forward
+    by ``weight`` × ``tilt`` (pelvis pitch, spine flexion, neck extension keeping the head up;
+    rad)."""
+    pose.pelvis_height -= drop
+    pose.offset[:, 1] -= back
+    ch = pose.channels
+    ch.pelvis_pitch += tilt[0] * weight
+    ch.spine_flex += tilt[1] * weight
+    ch.neck_flex -= tilt[2] * weight
+
+
 @dataclass(frozen=True)
 class Squat(Action):
-    """Squatting down and up ``reps`` times, feet wide, arms forward for balance."""
+    """Squatting down and up ``reps`` times, ``rep_seconds`` each, feet wide, arms forward for
+    balance; the pelvis drops by ``depth`` standing pelvis heights."""
 
     name = "squat"
     reps: int
@@ -73,18 +91,12 @@ class Squat(Action):
     NOMINAL = 2.2
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        style = ctx.style
         nominal = cls.NOMINAL / style.tempo
-        reps, scale, d = event_reps(duration, transition, nominal, rng, max_reps=3)
-        return cls(
-            reps=reps, rep_seconds=nominal * scale, depth=style.squat_depth * rng.uniform(0.85, 1.1)
-        ), d
+        reps, scale, d = ctx.repetitions(nominal, max_reps=3)
+        depth = style.squat_depth * ctx.rng.uniform(0.85, 1.1)
+        return cls(reps=reps, rep_seconds=nominal * scale, depth=depth), d
 
     def plan_steps(self, ctx: SegmentContext, planner: StepPlanner) -> None:
         planner.settle(ctx.start, width=SQUAT_WIDTH, toe_out=SQUAT_TOE_OUT)
@@ -99,90 +111,77 @@ class Squat(Action):
             keys += [(a + 0.45 * r, 1.0), (a + 0.55 * r, 1.0), (a + r, 0.0)]
         depth = keyframes(t, keys)
         drop = self.depth * ctx.rig.stand_height
-        pose.pelvis_height -= drop * depth
-        pose.offset[:, 1] -= 0.5 * drop * depth
-        ch.pelvis_pitch += np.radians(28.0) * depth
-        ch.spine_flex += np.radians(12.0) * depth
-        ch.neck_flex -= np.radians(30.0) * depth
+        tilt = (np.radians(28.0), np.radians(12.0), np.radians(30.0))
+        _lower(pose, drop * depth, 0.5 * drop * depth, tilt, depth)
         _arm_channels(ch, "sh_flex", np.radians(80.0), depth)
         _arm_channels(ch, "elbow", np.radians(12.0), depth)
         return pose
 
 
+# The pelvis drop, the hips' shift back and the trunk's lean while sitting: (fraction of the
+# sitting down, value there), value while seated, (fraction of the standing up, value there).
+# The hips go back before they go down; standing up, the trunk leans first, then lifts.
+_SIT_CURVES = (
+    ((0.3, 0.15), 1.0, (0.4, 0.92)),
+    ((0.6, 0.8), 1.0, (0.45, 0.85)),
+    ((0.65, 1.0), 0.25, (0.4, 1.1)),
+)
+
+
 @dataclass(frozen=True)
 class SitStand(Action):
-    """Sitting down on an (invisible) chair, resting, and standing up again."""
+    """Sitting down on an (invisible) chair, resting, and standing up again, over
+    ``down_seconds``, ``seated_seconds`` and ``up_seconds``; the seat is ``seat`` standing pelvis
+    heights high."""
 
     name = "sit_stand"
     down_seconds: float
     seated_seconds: float
     up_seconds: float
-    seat: float  # seat height as a fraction of standing pelvis height
+    seat: float
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        rng, style = ctx.rng, ctx.style
         down = rng.uniform(1.0, 1.5) / style.tempo
         up = rng.uniform(1.0, 1.4) / style.tempo
         seated = rng.uniform(0.6, 1.5)
-        _, scale, d = event_reps(duration, transition, down + up + seated, rng, max_reps=1)
+        _, scale, d = ctx.repetitions(down + up + seated, max_reps=1)
         return cls(down * scale, seated * scale, up * scale, rng.uniform(0.55, 0.62)), d
+
+    def _times(self, ctx: SegmentContext) -> tuple[float, float, float, float]:
+        """Local times: sitting down starts, seated, standing up starts, standing again."""
+        a = ctx.active[0]
+        b = a + self.down_seconds
+        c = b + self.seated_seconds
+        return a, b, c, c + self.up_seconds
+
+    def _curve(
+        self,
+        t: np.ndarray,
+        times: tuple[float, float, float, float],
+        down: tuple[float, float],
+        hold: float,
+        up: tuple[float, float],
+    ) -> np.ndarray:
+        """A 0 → ``hold`` (seated) → 0 curve through (fraction of the way, value) ``down`` while
+        sitting down and ``up`` while standing up."""
+        a, b, c, e = times
+        down_key = (a + down[0] * self.down_seconds, down[1])
+        up_key = (c + up[0] * self.up_seconds, up[1])
+        return keyframes(t, [(a, 0.0), down_key, (b, hold), (c, hold), up_key, (e, 0.0)])
 
     def pose(self, ctx: SegmentContext) -> ActionPose:
         pose = standing_pose(ctx)
         ch, t, rig = pose.channels, ctx.local, ctx.rig
-        a = ctx.active[0]
-        b = a + self.down_seconds
-        c = b + self.seated_seconds
-        e = c + self.up_seconds
+        times = self._times(ctx)
+        height, shift, lean = (self._curve(t, times, *keys) for keys in _SIT_CURVES)
+        a, b, c, e = times
+        seated = keyframes(t, [(a, 0.0), (b, 1.0), (c, 1.0), (e, 0.0)])
         seat_drop = rig.stand_height * (1.0 - self.seat)
         back = 0.85 * float(np.linalg.norm(rig.offsets[4]))  # about a thigh length
-        down_d, up_d = self.down_seconds, self.up_seconds
-        # Hips go back before they go down; standing up, the trunk leans first, then lifts.
-        height = keyframes(
-            t,
-            [
-                (a, 0.0),
-                (a + 0.3 * down_d, 0.15),
-                (b, 1.0),
-                (c, 1.0),
-                (c + 0.4 * up_d, 0.92),
-                (e, 0.0),
-            ],
-        )
-        shift = keyframes(
-            t,
-            [
-                (a, 0.0),
-                (a + 0.6 * down_d, 0.8),
-                (b, 1.0),
-                (c, 1.0),
-                (c + 0.45 * up_d, 0.85),
-                (e, 0.0),
-            ],
-        )
-        lean = keyframes(
-            t,
-            [
-                (a, 0.0),
-                (a + 0.65 * down_d, 1.0),
-                (b, 0.25),
-                (c, 0.25),
-                (c + 0.4 * up_d, 1.1),
-                (e, 0.0),
-            ],
-        )
-        seated = keyframes(t, [(a, 0.0), (b, 1.0), (c, 1.0), (e, 0.0)])
-        pose.pelvis_height -= seat_drop * height
-        pose.offset[:, 1] -= back * shift
-        ch.pelvis_pitch += np.radians(22.0) * lean
-        ch.spine_flex += np.radians(18.0) * lean
-        ch.neck_flex -= np.radians(25.0) * lean
+        tilt = (np.radians(22.0), np.radians(18.0), np.radians(25.0))
+        _lower(pose, seat_drop * height, back * shift, tilt, lean)
         _arm_channels(ch, "sh_flex", np.radians(30.0), seated)
         _arm_channels(ch, "elbow", np.radians(55.0), seated)
         return pose
@@ -190,29 +189,31 @@ class SitStand(Action):
 
 @dataclass(frozen=True)
 class Kick(Action):
-    """Front kicks with one leg: weight onto the other leg, chamber, snap, re-chamber, down."""
+    """Front kicks with one leg: weight onto the other leg, chamber, snap, re-chamber, down.
+
+    ``reps`` kicks of ``rep_seconds`` with leg ``side`` (0 left, 1 right), the hip flexing up to
+    ``height`` (rad); the arms held up in a ``guard``, or else out to the sides.
+    """
 
     name = "kick"
     side: int
     reps: int
     rep_seconds: float
-    height: float  # peak hip flexion, rad
+    height: float
     guard: bool
 
     NOMINAL = 1.5
     SHIFT = 0.3  # seconds to move the weight over the standing leg
+    # One kick's hip flexion (× height) and knee flexion (°) over its lift-to-land time (0 to 1).
+    HIP_KEYS = ((0.0, 0.0), (0.35, 0.8), (0.48, 1.0), (0.6, 0.95), (1.0, 0.0))
+    KNEE_KEYS = ((0.0, 5.0), (0.3, 100.0), (0.46, 8.0), (0.56, 12.0), (0.72, 95.0), (1.0, 5.0))
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        rng, style = ctx.rng, ctx.style
         nominal = cls.NOMINAL / style.tempo
-        reps, scale, d = event_reps(duration, transition, nominal, rng, max_reps=2)
-        side = style.dominant if rng.uniform() < 0.8 else 1 - style.dominant
+        reps, scale, d = ctx.repetitions(nominal, max_reps=2)
+        side = ctx.side(0.8)
         height = np.radians(rng.uniform(55.0, 85.0)) * min(style.amplitude, 1.05)
         return cls(side, reps, nominal * scale, float(height), bool(rng.uniform() < 0.5)), d
 
@@ -234,10 +235,10 @@ class Kick(Action):
                 Swing(0.08),
             )
 
-    def pose(self, ctx: SegmentContext) -> ActionPose:
-        pose = standing_pose(ctx)
-        ch, t = pose.channels, ctx.local
-        t0 = ctx.active[0]
+    def _curves(self, ctx: SegmentContext) -> tuple[np.ndarray, ...]:
+        """Over the segment's frames, summed over the kicks: hip flexion, knee flexion and ankle
+        point of the kicking leg (rad), how much it follows them, and the weight shift."""
+        t, t0 = ctx.local, ctx.active[0]
         m = t.shape[0]
         hip_flex, knee, ankle, weight = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)
         shift = np.zeros(m)
@@ -245,24 +246,20 @@ class Kick(Action):
             a, b = self._kick_window(ctx, k)
             d = b - a
             u = np.clip((t - a) / d, 0.0, 1.0)
-            hip_flex += (
-                self.height
-                * keyframes(u, [(0.0, 0.0), (0.35, 0.8), (0.48, 1.0), (0.6, 0.95), (1.0, 0.0)])
-                * ((t >= a) & (t <= b))
-            )
-            knee += (
-                np.radians(1.0)
-                * keyframes(
-                    u,
-                    [(0.0, 5.0), (0.3, 100.0), (0.46, 8.0), (0.56, 12.0), (0.72, 95.0), (1.0, 5.0)],
-                )
-                * ((t >= a) & (t <= b))
-            )
+            inside = (t >= a) & (t <= b)
+            hip_flex += self.height * keyframes(u, self.HIP_KEYS) * inside
+            knee += np.radians(1.0) * keyframes(u, self.KNEE_KEYS) * inside
             ankle += np.radians(25.0) * window(t, a + 0.2 * d, b - 0.35 * d, 0.12 * d)
             weight += window(t, a, b, 0.12 * d)
             shift += window(
                 t, t0 + k * self.rep_seconds, t0 + (k + 1) * self.rep_seconds, self.SHIFT
             )
+        return hip_flex, knee, ankle, weight, shift
+
+    def pose(self, ctx: SegmentContext) -> ActionPose:
+        pose = standing_pose(ctx)
+        ch = pose.channels
+        hip_flex, knee, ankle, weight, shift = self._curves(ctx)
         sign = 1.0 if self.side == 0 else -1.0
         stance_x = abs(ctx.rig.joints[ANKLE[0], 0]) * ctx.style.stance_width
         pose.offset[:, 0] = -sign * 0.85 * stance_x * shift
@@ -306,20 +303,15 @@ class Jump(Action):
     LAND_PITCH = np.radians(20.0)
 
     @classmethod
-    def draw(
-        cls,
-        rng: np.random.Generator,
-        style: SubjectStyle,
-        duration: float | None,
-        transition: float,
-    ) -> tuple[Action, float]:
+    def draw(cls, ctx: DrawContext) -> tuple[Action, float]:
+        rng, style = ctx.rng, ctx.style
         height = style.jump_height * rng.uniform(0.85, 1.1)
         crouch, absorb = rng.uniform(0.15, 0.25), rng.uniform(0.1, 0.18)
         crouch_s, recover_s = 0.5 / style.tempo, 0.6 / style.tempo
         v0 = np.sqrt(2 * GRAVITY * height)
         nominal = crouch_s + 2 * (crouch + 0.07) / v0 + 2 * v0 / GRAVITY
         nominal += 2 * (0.07 + absorb) / v0 + recover_s
-        reps, scale, d = event_reps(duration, transition, nominal, rng, max_reps=2)
+        reps, scale, d = ctx.repetitions(nominal, max_reps=2)
         distance = rng.uniform(0.2, 0.7) if rng.uniform() < 0.5 else 0.0
         return cls(reps, height, distance, crouch, absorb, crouch_s * scale, recover_s * scale), d
 

@@ -16,7 +16,13 @@ from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
-from meva.report.tables import TableContext, escape_cell, format_number, full_precision
+from meva.report.tables import (
+    TableContext,
+    escape_cell,
+    format_number,
+    full_precision,
+    write_page,
+)
 from meva.report.verdicts import RULE, VERDICTS, ClaimVerdict, PartVerdict
 
 __all__ = ["CLAIMS_PAGE", "render_claims_csv", "render_claims_markdown", "verdict_counts",
@@ -180,10 +186,5 @@ def render_claims_csv(verdicts: Sequence[ClaimVerdict]) -> str:
 def write_claims(verdicts: Sequence[ClaimVerdict], context: TableContext,
                  out_dir: Path) -> tuple[Path, Path]:  # fmt: skip
     """Write ``<out_dir>/claims.md`` and ``.csv``; returns both paths."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    md = out_dir / f"{CLAIMS_PAGE}.md"
-    md.write_text(render_claims_markdown(verdicts, context), encoding="utf-8")
-    path = out_dir / f"{CLAIMS_PAGE}.csv"
-    path.write_text(render_claims_csv(verdicts), encoding="utf-8")
-    return md, path
+    markdown = render_claims_markdown(verdicts, context)
+    return write_page(out_dir, CLAIMS_PAGE, markdown, render_claims_csv(verdicts))

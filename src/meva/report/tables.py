@@ -27,7 +27,8 @@ from meva.report.results import MissingMetricError, RunResult, metric_value
 from meva.report.specs import DatasetSpec, MetricSpec, RowSpec, TableSpec
 
 __all__ = ["Cell", "Table", "TableContext", "TableRow", "build_table", "escape_cell",
-           "format_number", "full_precision", "render_csv", "render_markdown"]  # fmt: skip
+           "format_number", "full_precision", "render_csv", "render_markdown",
+           "write_page"]  # fmt: skip
 
 CSV_FIELDS = ("table", "row_id", "label", "dataset", "paper_dataset", "ours_source", "metric",
               "unit", "ours_mean", "ours_std", "n", "n_requested", "paper", "status", "keys",
@@ -376,12 +377,16 @@ def render_csv(table: Table) -> str:
     return stream.getvalue()
 
 
-def write_table(table: Table, context: TableContext, out_dir: Path) -> tuple[Path, Path]:
-    """Write ``<out_dir>/<name>.md`` and ``.csv``; returns both paths."""
+def write_page(out_dir: Path, name: str, markdown: str, csv_text: str) -> tuple[Path, Path]:
+    """Write ``<out_dir>/<name>.md`` and ``<name>.csv`` (creating ``out_dir``); returns both."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    md = out_dir / f"{table.spec.name}.md"
-    md.write_text(render_markdown(table, context), encoding="utf-8")
-    path = out_dir / f"{table.spec.name}.csv"
-    path.write_text(render_csv(table), encoding="utf-8")
-    return md, path
+    md, csv_path = out_dir / f"{name}.md", out_dir / f"{name}.csv"
+    md.write_text(markdown, encoding="utf-8")
+    csv_path.write_text(csv_text, encoding="utf-8")
+    return md, csv_path
+
+
+def write_table(table: Table, context: TableContext, out_dir: Path) -> tuple[Path, Path]:
+    """Write ``<out_dir>/<name>.md`` and ``.csv``; returns both paths."""
+    return write_page(out_dir, table.spec.name, render_markdown(table, context), render_csv(table))

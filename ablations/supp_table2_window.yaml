@@ -3,9 +3,9 @@
 title: Supplementary Table 2 — temporal window
 caption: >-
   VIBE trained and evaluated on 16-frame windows (its default) and on 90-frame windows, and MEVA
-  on the window of its VAE (90 frames at the paper's sizes). The "window" column is the
-  model.seqlen each row actually ran with: a size preset may shorten MEVA's window (it follows
-  the VAE's window).
+  on 16-, 30- and 90-frame windows: each MEVA row trains its own VAE on windows of that length
+  (+ablation=window_W; MEVA's window follows its VAE's), whatever the size preset's window. The
+  paper reports MEVA at 90 only. The "window" column is the model.seqlen each row ran with.
 stage: eval
 seeds: [0, 1, 2]
 metrics:
@@ -29,8 +29,16 @@ rows:
     overrides: ["+ablation=vibe_90"]
     paper:
       3DPW: {mpjpe: 88.1, pa_mpjpe: 56.6, accel_error: 21.2}
+  - id: meva_16
+    label: MEVA (w/o H3.6M SMPL) + 16 frames
+    overrides: ["+ablation=window_16"]
+    in_paper: false
+  - id: meva_30
+    label: MEVA (w/o H3.6M SMPL) + 30 frames
+    overrides: ["+ablation=window_30"]
+    in_paper: false
   - id: meva_90
     label: MEVA (w/o H3.6M SMPL) + 90 frames
-    overrides: []
+    overrides: ["+ablation=window_90"]
     paper:
       3DPW: {mpjpe: 86.9, pa_mpjpe: 54.7, accel_error: 11.6}

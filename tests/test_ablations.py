@@ -29,6 +29,8 @@ EXPECTED: dict[str, set[str]] = {
     "vme_only": {"model.use_mrr"},
     "no_pretrained_vae": {"model.pretrained_vae"},
     "window_16": {"model.seqlen", "vae.model.window", "eval.window"},
+    "window_30": {"model.seqlen", "vae.model.window", "eval.window"},
+    "window_90": {"model.seqlen", "vae.model.window", "eval.window"},
     "vibe": {"model.*", "eval.window"},
     "vibe_90": {"model.*", "eval.window"},
     "no_aug": VAE_AUGMENT,
@@ -141,6 +143,7 @@ def test_vibe_has_no_vae(ablation, seqlen, body) -> None:
     assert not model.encoder.gru.bidirectional
 
 
-def test_window_16_sets_model_vae_and_eval_windows_together() -> None:
-    cfg = _compose("+ablation=window_16")
-    assert cfg.model.seqlen == cfg.vae.model.window == cfg.eval.window == 16
+@pytest.mark.parametrize("window", [16, 30, 90])
+def test_the_window_ablations_set_model_vae_and_eval_windows_together(window: int) -> None:
+    cfg = _compose(f"+ablation=window_{window}")
+    assert cfg.model.seqlen == cfg.vae.model.window == cfg.eval.window == window

@@ -13,6 +13,7 @@ from meva.third_party_notices import silence_third_party_notices
 def test_only_the_named_notices_are_silenced(caplog: pytest.LogCaptureFixture) -> None:
     logger = logging.getLogger("lightning.pytorch.utilities.rank_zero")
     before = list(logger.filters)
+    logger.filters[:] = []  # an entry point imported earlier in the session may have set it
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         silence_third_party_notices()
@@ -21,7 +22,7 @@ def test_only_the_named_notices_are_silenced(caplog: pytest.LogCaptureFixture) -
         warnings.warn("something else", FutureWarning, stacklevel=1)
     try:
         assert [str(w.message) for w in caught] == ["something else"]
-        assert len(logger.filters) == len(before) + 1
+        assert len(logger.filters) == 1
         with caplog.at_level(logging.INFO, logger=logger.name):
             logger.info("💡 Tip: For seamless cloud logging, try installing litlogger")
             logger.info("GPU available: False")

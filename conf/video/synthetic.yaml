@@ -44,6 +44,13 @@ flavours:
       keypoints: 0.02             # std on the crop-normalised keypoint evidence, per frame
       feature: 0.1                # std added to each feature, per frame
       detector: 0.02              # std on the keypoint labels of 2D-only sequences
+      # Temporally correlated part beside the white one, per channel (AR(1), docs/video.md):
+      # std `amplitude` (0 = off, nothing drawn) and correlation time `frames` τ (lag-k
+      # autocorrelation exp(-k/τ)).
+      correlated:
+        pose: {amplitude: 0.0, frames: 15}
+        keypoints: {amplitude: 0.0, frames: 15}
+        feature: {amplitude: 0.0, frames: 15}
     occlusion:
       rate: [0.1, 0.3]            # fraction of frames occluded, drawn per sequence
       segment_frames: [10, 45]    # length of one occlusion segment
@@ -65,6 +72,10 @@ flavours:
       keypoints: 0.01
       feature: 0.05
       detector: 0.01
+      correlated:
+        pose: {amplitude: 0.0, frames: 15}
+        keypoints: {amplitude: 0.0, frames: 15}
+        feature: {amplitude: 0.0, frames: 15}
     occlusion:
       rate: [0.0, 0.05]
       segment_frames: [5, 20]

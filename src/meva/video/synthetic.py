@@ -12,10 +12,12 @@ Each sequence films one motion clip (any corpus: ``motion=synthetic``, CMU BVH, 
    frame, perspective keypoints, a square box around them (``bbox_scale`` 1.2) and the
    crop-normalised keypoints;
 4. the evidence a photograph would carry, corrupted as real footage is: per-frame Gaussian noise
-   on the pose and keypoint evidence (the cause of frame-wise jitter), **occlusion segments**
+   on the pose and keypoint evidence (the cause of frame-wise jitter) plus, where configured, a
+   temporally correlated AR(1) part (:mod:`meva.video.noise`), **occlusion segments**
    (runs of frames where one limb group's evidence is replaced by an unrelated occluder and its
    2D label loses its confidence), and a per-sequence **appearance** code;
-5. features = :class:`~meva.video.backbone.FrozenBackbone` (evidence) + per-frame feature noise.
+5. features = :class:`~meva.video.backbone.FrozenBackbone` (evidence) + per-frame feature noise
+   (white, plus the optional correlated part).
 
 ``kind: 2d`` sequences keep only detector-like keypoints (label noise, confidences in
 [0.6, 1], occluded joints at 0) and the features — the InstaVariety/PennAction stand-ins.
@@ -66,9 +68,12 @@ from meva.video.camera import (
     smpl_to_camera,
 )
 from meva.video.dataset import NUM_KEYPOINTS, VideoDatasetPart, VideoSequence
+from meva.video.noise import correlated_noise
 from meva.video.synthetic_config import (
+    CORRELATED_CHANNELS,
     CameraRanges,
     Flavour,
+    NoiseLevels,
     OcclusionSpec,
     SyntheticVideoConfig,
 )
@@ -207,18 +212,52 @@ def _film(
     return _Filmed(pose_cam, trans_cam, joints24, joints14, bbox, normalize_to_crop(pixels, bbox))
 
 
+def _correlated_draws(
+    noise: NoiseLevels, shapes: Mapping[str, tuple[int, ...]], rng: np.random.Generator
+) -> dict[str, np.ndarray]:
+    """The AR(1) components of the channels whose ``noise.correlated`` amplitude is non-zero.
+
+    They come from one child stream of ``rng`` (``Generator.spawn``, which leaves ``rng``'s own
+    draws unchanged), spawned only when some amplitude is non-zero, channels drawn in the order
+    of :data:`CORRELATED_CHANNELS`: switching them on moves no camera, white-noise, occlusion or
+    appearance draw, and with every amplitude 0 nothing is drawn at all.
+    """
+    active = [c for c in CORRELATED_CHANNELS if noise.correlated[c].amplitude > 0]
+    if not active:
+        return {}
+    child = rng.spawn(1)[0]
+    return {
+        c: correlated_noise(
+            child, shapes[c], noise.correlated[c].amplitude, noise.correlated[c].frames
+        )
+        for c in active
+    }
+
+
 def _features(
     filmed: _Filmed, flavour: Flavour, backbone: FrozenBackbone, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The corrupted evidence through the frozen backbone: (features (T, D), occluded (T, 14))."""
+    """The corrupted evidence through the frozen backbone: (features (T, D), occluded (T, 14)).
+
+    Each channel's noise is white (``noise.<channel>``, a fresh draw per frame) plus, where
+    configured, a temporally correlated AR(1) part (``noise.correlated.<channel>``)."""
     noise, T = flavour.noise, filmed.pose.shape[0]
+    shapes = {"pose": (T, 144), "keypoints": filmed.kp_norm.shape,
+              "feature": (T, backbone.feature_dim)}  # fmt: skip
+    correlated = _correlated_draws(noise, shapes, rng)
     pose_evidence = aa_to_rot6d(torch.from_numpy(filmed.pose)).numpy().reshape(T, 144)
     pose_evidence += noise.pose * rng.standard_normal(pose_evidence.shape)
     kp_evidence = filmed.kp_norm + noise.keypoints * rng.standard_normal(filmed.kp_norm.shape)
+    if "pose" in correlated:
+        pose_evidence += correlated["pose"]
+    if "keypoints" in correlated:
+        kp_evidence += correlated["keypoints"]
     occluded = _occlude(rng, flavour.occlusion, pose_evidence, kp_evidence)
     appearance = flavour.appearance_strength * rng.standard_normal(backbone.appearance_dim)
     features = backbone(pose_evidence, kp_evidence, appearance)
     features += (noise.feature * rng.standard_normal(features.shape)).astype(np.float32)
+    if "feature" in correlated:
+        features += correlated["feature"].astype(np.float32)
     return features, occluded
 
 
@@ -254,7 +293,8 @@ def film_clip(
     Keys: ``features`` (T, D), ``kp2d`` (T, 14, 3), ``bbox`` (T, 4), ``occluded`` (T, 14) and,
     for ``kind == "3d"``, ``joints3d`` (T, 14, 3), ``joints3d_smpl24`` (T, 24, 3), ``pose``
     (T, 72), ``betas`` (T, 10), ``trans`` (T, 3) — all camera frame, float32. ``rng`` draws, in
-    order, the camera, the evidence noise, occlusion and appearance, then the detector noise.
+    order, the camera, the evidence noise, occlusion and appearance, then the detector noise; the
+    correlated noise parts come from a child stream of it (:func:`_correlated_draws`).
     """
     if not 0 <= start < start + num_frames <= clip.num_frames:
         raise ValueError(

@@ -20,8 +20,10 @@ from meva.video.camera import CameraIntrinsics
 from meva.video.dataset import NUM_KEYPOINTS
 
 __all__ = [
+    "CORRELATED_CHANNELS",
     "BackboneSpec",
     "CameraRanges",
+    "CorrelatedNoise",
     "Flavour",
     "NoiseLevels",
     "OcclusionSpec",
@@ -61,20 +63,68 @@ class CameraRanges:
 
 
 @dataclass(frozen=True)
+class CorrelatedNoise:
+    """The temporally correlated (AR(1)) part of one evidence channel's noise
+    (:func:`meva.video.noise.correlated_noise`): per-element std ``amplitude`` (the channel's
+    units; 0 = off, nothing drawn) and correlation time ``frames`` τ > 0 (lag-k autocorrelation
+    exp(−k/τ))."""
+
+    amplitude: float
+    frames: float
+
+    def __post_init__(self) -> None:
+        for key in ("amplitude", "frames"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise TypeError(f"{key}: expected a number, got {value!r}")
+        if self.amplitude < 0:
+            raise ValueError(f"amplitude: expected a std ≥ 0, got {self.amplitude}")
+        if not self.frames > 0:
+            raise ValueError(f"frames: expected a correlation time > 0 frames, got {self.frames}")
+
+
+# The evidence channels that carry a correlated component, in the order they are drawn.
+CORRELATED_CHANNELS = ("pose", "keypoints", "feature")
+
+
+@dataclass(frozen=True)
 class NoiseLevels:
-    """Per-frame Gaussian noise std: ``pose`` on the 6D pose evidence, ``keypoints`` on the
-    crop-normalised keypoint evidence, ``feature`` added to the features, ``detector`` on the
-    keypoint labels of 2D-only sequences."""
+    """Per-frame (white) Gaussian noise std: ``pose`` on the 6D pose evidence, ``keypoints`` on
+    the crop-normalised keypoint evidence, ``feature`` added to the features, ``detector`` on the
+    keypoint labels of 2D-only sequences; ``correlated`` maps each of ``pose``, ``keypoints``,
+    ``feature`` to the AR(1) component added beside its white noise (:class:`CorrelatedNoise`)."""
 
     pose: float
     keypoints: float
     feature: float
     detector: float
+    correlated: Mapping[str, CorrelatedNoise]
 
     def __post_init__(self) -> None:
         for name in ("pose", "keypoints", "feature", "detector"):
             if getattr(self, name) < 0:
                 raise ValueError(f"noise.{name}: expected a std ≥ 0, got {getattr(self, name)}")
+        given = dict(self.correlated)
+        if set(given) != set(CORRELATED_CHANNELS):
+            raise ValueError(
+                f"noise.correlated: expected the keys {list(CORRELATED_CHANNELS)}, got "
+                f"{sorted(given)}"
+            )
+        for channel, spec in given.items():
+            if not isinstance(spec, CorrelatedNoise):
+                spec = dict(spec)
+                unknown = sorted(set(spec) - {"amplitude", "frames"})
+                if unknown:
+                    raise ValueError(
+                        f"noise.correlated.{channel}: unknown key(s) {unknown}; expected "
+                        "amplitude, frames"
+                    )
+                try:
+                    spec = CorrelatedNoise(**spec)
+                except (TypeError, ValueError) as err:  # name the full config key
+                    raise type(err)(f"noise.correlated.{channel}.{err}") from err
+            given[channel] = spec
+        object.__setattr__(self, "correlated", {c: given[c] for c in CORRELATED_CHANNELS})
 
 
 @dataclass(frozen=True)

@@ -6,14 +6,14 @@ figures:
     title: Supplementary Fig. 1 — acceleration error over time, window seams marked
     caption: >-
       Per-frame acceleration error of MEVA on the longest in-the-wild test sequence with
-      non-overlapping windows (the paper's scheme: dashed lines are the window seams, where the
+      non-overlapping windows (the paper's supplement: dashed lines are the window seams, where the
       error spikes) and with the original code's overlapping windows cut mid-overlap.
     test_set: {synthetic: wild, vibe_db: 3dpw}
     seed: 0
     rows:
       - id: meva_paper_windows
         label: MEVA, non-overlapping windows (paper)
-        overrides: ["eval=paper"]
+        overrides: ["eval=nonoverlapping"]
       - id: meva_cut
         label: MEVA, overlap 10, cut mid-overlap (original code)
         overrides: []

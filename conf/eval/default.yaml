@@ -7,10 +7,15 @@ joint_set: common14
 # Root subtracted before MPJPE / accel / vel: hips_midpoint (common-14 joints 2, 3) | a joint
 # index (0 for smpl24 / h36m17) | none.
 pelvis: hips_midpoint
-# Long sequences: the model's own window; overlap O (even for cut); seam: none | cut | blend.
+# Long sequences: the model's own window; overlap O (even for cut); seam: none | cut | blend |
+# complete (VIBE's evaluator: non-overlapping, whole windows only, the tail unscored).
 window: ${model.seqlen}
 overlap: 10
 seam: cut
+# A stride shared by every model instead of the overlap (O = window - stride; eval=fair), or null.
+stride: null
+# explicit (the keys above) | vibe | meva: that original code's own overlap and seam (eval=paper).
+scheme: explicit
 # Exclude frames whose `valid` is false (and acceleration / velocity terms touching them).
 use_valid_mask: true
 fps: 30.0

@@ -57,7 +57,11 @@ def test_invalid_protocols_are_rejected() -> None:
     [
         ([], {"seam": "cut", "overlap": 10, "post_filter": "none"}),
         (["experiment=paper"], {"window": 90}),
-        (["eval=paper"], {"seam": "none", "overlap": 0}),
+        (["eval=paper"], {"seam": "cut", "overlap": 10, "scheme": "meva"}),
+        (["eval=paper", "+ablation=vibe"], {"seam": "complete", "overlap": 0, "window": 16}),
+        (["eval=nonoverlapping"], {"seam": "none", "overlap": 0}),
+        (["eval=fair", "experiment=paper"], {"seam": "cut", "stride": 8, "overlap": 82}),
+        (["eval=fair", "+ablation=vibe"], {"seam": "cut", "stride": 8, "overlap": 8}),
         (["eval=blend"], {"seam": "blend", "overlap": 10}),
         (["+ablation=slerp_filter"], {"post_filter": "average"}),
         (["+ablation=window_16"], {"window": 16}),
@@ -150,3 +154,73 @@ def test_bad_sequences_are_rejected_with_their_names() -> None:
         EvalSequence("z", pred, gt[:4])
     with pytest.raises(ValueError, match="empty"):
         evaluate([], Protocol())
+
+
+def test_seam_fraction_for_known_lengths() -> None:
+    """Cut seams, O = 10, 300-frame sequences: a seam touches the 2 acceleration terms whose
+    frames come from two windows, so about 2/(W − O) of the 298 terms cross one."""
+    cut = {w: Protocol(window=w, overlap=10, seam="cut").seam_fraction([300]) for w in (16, 30, 90)}
+    assert cut[16] == pytest.approx(96 / 298)  # 48 seams (every 6 frames from frame 11)
+    assert cut[30] == pytest.approx(28 / 298)  # 14 seams: 25, 45, …, 265 and the tail's 285
+    assert cut[90] == pytest.approx(6 / 298)  # 3 seams: 85, 165, 245
+    assert [round(100 * cut[w]) for w in (16, 30, 90)] == [32, 9, 2]
+    # A blended overlap counts every term touching a cross-faded frame: b + 2 for b blended
+    # frames; starts 0, 80, 160, 210 give overlaps of 10, 10 and 40 frames (the end-aligned one).
+    blend = Protocol(window=90, overlap=10, seam="blend").seam_fraction([300])
+    assert blend == pytest.approx((12 + 12 + 42) / 298)
+    # One window covers everything: no seam; sequences under 3 frames have no term.
+    assert Protocol(window=90, overlap=10).seam_fraction([90, 2]) == 0.0
+    assert np.isnan(Protocol(window=90, overlap=10).seam_fraction([2]))
+
+
+def test_fair_stride_puts_seams_at_one_density_for_every_window() -> None:
+    fair = {w: Protocol(window=w, overlap=None, stride=8) for w in (16, 30, 90)}
+    assert [p.overlap for p in fair.values()] == [8, 22, 82]
+    long = {w: p.seam_fraction([3000]) for w, p in fair.items()}
+    for value in long.values():  # 2 terms every 8 frames, less the first and last pieces
+        assert 0.235 < value < 0.25
+    short = {w: p.seam_fraction([300]) for w, p in fair.items()}
+    assert short[16] == pytest.approx(72 / 298) and short[90] == pytest.approx(54 / 298)
+    assert "windows W=90 stride 8 (O=82) seam=cut" in fair[90].card()
+    with pytest.raises(ValueError, match=r"stride=8 sets the overlap to window − stride"):
+        Protocol(window=90, overlap=10, stride=8)
+    with pytest.raises(ValueError, match=r"stride: expected 1 ≤ stride ≤ window=16, got 20"):
+        Protocol(window=16, overlap=None, stride=20)
+
+
+def test_paper_scheme_keeps_each_originals_windows_and_says_so() -> None:
+    vibe = Protocol(window=16, overlap=None, seam=None, scheme="vibe")
+    assert (vibe.overlap, vibe.seam) == (0, "complete")
+    assert "VIBE's own scheme: windows W=16 non-overlapping, complete windows only" in vibe.card()
+    assert vibe.scored_frames(300) == 288 and vibe.scored_frames(15) == 0
+    assert vibe.plan(40).covered().tolist() == [True] * 32 + [False] * 8
+    assert vibe.seam_fraction([300]) == pytest.approx(34 / 286)  # 17 seams on 288 frames
+    meva = Protocol(window=90, overlap=None, seam=None, scheme="meva")
+    assert (meva.overlap, meva.seam) == (10, "cut")
+    assert "MEVA's own scheme: windows W=90 O=10 seam=cut" in meva.card()
+    with pytest.raises(
+        ValueError, match=r"scheme='vibe' fixes the overlap and seam .*\['overlap'\]"
+    ):
+        Protocol(window=16, overlap=10, seam=None, scheme="vibe")
+    with pytest.raises(
+        ValueError, match=r"scheme: expected 'explicit' or one of \['meva', 'vibe'\]"
+    ):
+        Protocol(window=16, overlap=None, seam=None, scheme="tcmr")
+
+
+def test_evaluation_result_and_card_report_the_seam_fraction() -> None:
+    rng = np.random.default_rng(0)
+    gt = rng.normal(size=(300, 14, 3))
+    seq = EvalSequence("a", gt + 0.01 * rng.normal(size=gt.shape), gt)
+    result = evaluate([seq], Protocol(window=16, overlap=10, seam="cut"))
+    assert result.n_accel_terms == 298 and result.n_seam_terms == 96
+    assert result.seam_fraction == pytest.approx(96 / 298)
+    assert "| 32.2 % of accel terms across a window seam | 300 frames, 1 sequences" in result.card
+    assert result.to_dict()["seam_fraction"] == pytest.approx(96 / 298)
+    # Terms dropped by the valid mask are not counted: frames 0–20 invalid drop 21 + 2 terms.
+    valid = np.ones(300, dtype=bool)
+    valid[:21] = False
+    masked = evaluate([EvalSequence("a", seq.pred_joints, gt, valid=valid)],
+                      Protocol(window=16, overlap=10, seam="cut"))  # fmt: skip
+    assert masked.n_accel_terms == 298 - 21
+    assert masked.n_seam_terms == 96 - 4  # the seams at 11 and 17 (2 terms each) fall inside

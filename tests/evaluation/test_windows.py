@@ -49,7 +49,10 @@ def test_none_is_non_overlapping_with_an_end_aligned_last_window() -> None:
     assert _kept_ranges(plan)[-1] == (3 * W, 3 * W + 6)  # only the 7 frames not covered before
 
 
-@pytest.mark.parametrize("seam", SEAM_MODES)
+PADDED_MODES = tuple(m for m in SEAM_MODES if m != "complete")
+
+
+@pytest.mark.parametrize("seam", PADDED_MODES)
 @pytest.mark.parametrize("num_frames", LENGTHS)
 def test_every_frame_is_covered_once_or_blended_to_unit_weight(seam, num_frames) -> None:
     plan = plan_windows(num_frames, W, OV, seam)
@@ -57,6 +60,24 @@ def test_every_frame_is_covered_once_or_blended_to_unit_weight(seam, num_frames)
     if seam in ("none", "cut"):
         np.testing.assert_array_equal(plan.piece_count(), 1)
     assert all(0 <= s <= plan.padded_length - W for s in plan.starts)
+
+
+@pytest.mark.parametrize("num_frames", LENGTHS)
+def test_complete_covers_whole_windows_only(num_frames) -> None:
+    plan = plan_windows(num_frames, W, OV, "complete")
+    whole = num_frames // W
+    assert plan.starts == tuple(range(0, whole * W, W))
+    np.testing.assert_array_equal(plan.covered(), np.arange(num_frames) < whole * W)
+    np.testing.assert_allclose(plan.weight_sum(), plan.covered().astype(float))
+    if whole:
+        x = _sequence(num_frames)
+        out = run_windowed(_WindowModel(), x, W, OV, "complete")
+        for s in plan.starts:
+            assert torch.equal(out[s : s + W], _single_window_output(x, s))
+        assert torch.all(out[whole * W :] == 0)
+    else:
+        with pytest.raises(ValueError, match="no complete window"):
+            run_windowed(_WindowModel(), _sequence(num_frames), W, OV, "complete")
 
 
 class _WindowModel:
@@ -80,7 +101,7 @@ def _single_window_output(x: torch.Tensor, start: int) -> torch.Tensor:
     return _WindowModel()(x[index][None])[0]
 
 
-@pytest.mark.parametrize("seam", SEAM_MODES)
+@pytest.mark.parametrize("seam", PADDED_MODES)
 @pytest.mark.parametrize("num_frames", LENGTHS)
 def test_stitched_length_and_equality_to_single_windows(seam, num_frames) -> None:
     x = _sequence(num_frames)

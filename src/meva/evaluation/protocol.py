@@ -24,13 +24,15 @@ from types import MappingProxyType
 import numpy as np
 import torch
 
+from meva.checks import checked_int
 from meva.evaluation import metrics
 from meva.evaluation.filters import FILTERS, RotationFilter, make_filter
-from meva.evaluation.windows import SEAM_MODES, plan_windows
+from meva.evaluation.windows import SEAM_MODES, WindowPlan, plan_windows
 
 __all__ = [
     "ACCEL_UNITS",
     "JOINT_SETS",
+    "ORIGINAL_SCHEMES",
     "EvalResult",
     "EvalSequence",
     "Protocol",
@@ -42,6 +44,13 @@ log = logging.getLogger(__name__)
 # Joint set name → number of joints.
 JOINT_SETS: Mapping[str, int] = MappingProxyType({"common14": 14, "smpl24": 24, "h36m17": 17})
 ACCEL_UNITS: tuple[str, ...] = ("mm/frame^2", "mm/s^2")
+# scheme=<model> (eval=paper): each original code's own (overlap, seam) at the model's window —
+# VIBE's evaluator: non-overlapping windows, complete ones only (MEVA_REFERENCE §5.4); MEVA's
+# eval_meva.py: O = 10, cut mid-overlap (§5.1-5.2).
+ORIGINAL_SCHEMES: Mapping[str, tuple[int, str]] = MappingProxyType(
+    {"vibe": (0, "complete"), "meva": (10, "cut")}
+)
+ORIGINAL_NAMES: Mapping[str, str] = MappingProxyType({"vibe": "VIBE", "meva": "MEVA"})
 
 ArrayLike = np.ndarray | torch.Tensor
 
@@ -55,6 +64,11 @@ class Protocol:
       ``hips_midpoint`` (joints 2, 3 of common-14), a joint index (0 is the pelvis of SMPL-24 and
       H36M-17), or ``none``.
     - ``window``, ``overlap``, ``seam``: long-sequence inference (:mod:`meva.evaluation.windows`).
+    - ``stride``: when given, every model runs over windows ``stride`` frames apart: the overlap
+      is ``window − stride`` (``overlap`` must then be None) — ``eval=fair``.
+    - ``scheme``: ``explicit`` (the fields above) or a model name of :data:`ORIGINAL_SCHEMES`
+      (``vibe``, ``meva``): that original code's own overlap and seam (``overlap``, ``seam`` and
+      ``stride`` must then be None) — ``eval=paper``.
     - ``use_valid_mask``: exclude frames whose ``valid`` is False (and terms touching them).
     - ``fps``: frame rate of the sequences; ``accel_units``: ``mm/frame^2`` (the community
       convention) or ``mm/s^2`` (× fps²; velocity error then in mm/s, × fps).
@@ -64,8 +78,10 @@ class Protocol:
     joint_set: str = "common14"
     pelvis: str | int = "hips_midpoint"
     window: int = 90
-    overlap: int = 10
-    seam: str = "cut"
+    overlap: int | None = 10
+    seam: str | None = "cut"
+    stride: int | None = None
+    scheme: str = "explicit"
     use_valid_mask: bool = True
     fps: float = 30.0
     accel_units: str = "mm/frame^2"
@@ -78,6 +94,7 @@ class Protocol:
                 f"joint_set: expected one of {sorted(JOINT_SETS)}, got {self.joint_set!r}"
             )
         self._check_pelvis()
+        self._resolve_windows()
         if self.seam not in SEAM_MODES:
             raise ValueError(f"seam: expected one of {SEAM_MODES}, got {self.seam!r}")
         plan_windows(1, self.window, self.overlap, self.seam)  # validates window/overlap/seam
@@ -97,6 +114,41 @@ class Protocol:
             self, "post_filter_params", MappingProxyType(dict(self.post_filter_params))
         )
         self.make_post_filter()  # validates the parameters
+
+    def _resolve_windows(self) -> None:
+        """Fill ``overlap`` and ``seam`` from ``scheme`` or ``stride``; refuse contradictions."""
+        if self.scheme != "explicit":
+            if self.scheme not in ORIGINAL_SCHEMES:
+                raise ValueError(
+                    f"scheme: expected 'explicit' or one of {sorted(ORIGINAL_SCHEMES)}, got "
+                    f"{self.scheme!r}"
+                )
+            given = [k for k in ("overlap", "seam", "stride") if getattr(self, k) is not None]
+            if given:
+                raise ValueError(
+                    f"scheme={self.scheme!r} fixes the overlap and seam of the original code: "
+                    f"set {given} to null (or use scheme=explicit)"
+                )
+            overlap, seam = ORIGINAL_SCHEMES[self.scheme]
+            object.__setattr__(self, "overlap", overlap)
+            object.__setattr__(self, "seam", seam)
+        elif self.stride is not None:
+            stride = checked_int(self.stride, "stride", 1)
+            if self.overlap is not None:
+                raise ValueError(
+                    f"stride={stride} sets the overlap to window − stride: set overlap to null, "
+                    f"got overlap={self.overlap}"
+                )
+            if stride > self.window:
+                raise ValueError(
+                    f"stride: expected 1 ≤ stride ≤ window={self.window}, got {stride}"
+                )
+            object.__setattr__(self, "overlap", self.window - stride)
+        elif self.overlap is None or self.seam is None:
+            raise ValueError(
+                "overlap and seam: required with scheme='explicit' and no stride, got "
+                f"overlap={self.overlap!r}, seam={self.seam!r}"
+            )
 
     def _check_pelvis(self) -> None:
         p = self.pelvis
@@ -142,6 +194,46 @@ class Protocol:
         """The rotation filter this protocol applies before forward kinematics."""
         return make_filter(self.post_filter, **dict(self.post_filter_params))
 
+    def _windows_card(self) -> str:
+        if self.seam == "none":
+            windows = f"windows W={self.window} non-overlapping (end-aligned last)"
+        elif self.seam == "complete":
+            windows = (
+                f"windows W={self.window} non-overlapping, complete windows only (tail unscored)"
+            )
+        elif self.stride is not None:
+            windows = (
+                f"windows W={self.window} stride {self.stride} (O={self.overlap}) seam={self.seam}"
+            )
+        else:
+            windows = f"windows W={self.window} O={self.overlap} seam={self.seam}"
+        if self.scheme != "explicit":
+            windows = f"{ORIGINAL_NAMES[self.scheme]}'s own scheme: {windows}"
+        return windows
+
+    def plan(self, num_frames: int) -> WindowPlan:
+        """The windows of an ``num_frames`` sequence under this protocol."""
+        return plan_windows(num_frames, self.window, self.overlap, self.seam)
+
+    def scored_frames(self, num_frames: int) -> int:
+        """How many leading frames of a sequence get a prediction: all, except under
+        ``complete`` (VIBE's evaluator), the whole windows only (0 below one window)."""
+        if self.seam == "complete":
+            return num_frames - num_frames % self.window
+        return num_frames
+
+    def seam_fraction(self, lengths: Iterable[int]) -> float:
+        """The fraction of the acceleration terms of sequences of ``lengths`` frames (all their
+        scored frames, no valid mask) that cross a window seam (:meth:`WindowPlan.seam_terms`)."""
+        crossing = total = 0
+        for n in lengths:
+            n = self.scored_frames(n)
+            if n >= 3:
+                terms = self.plan(n).seam_terms()
+                crossing += int(terms.sum())
+                total += terms.size
+        return crossing / total if total else float("nan")
+
     def card(self) -> str:
         """One line naming every choice that changes the numbers, for tables and logs."""
         if self.pelvis == "hips_midpoint":
@@ -150,10 +242,7 @@ class Protocol:
             pelvis = "no pelvis alignment"
         else:
             pelvis = f"pelvis=joint {self.pelvis}"
-        if self.seam == "none":
-            windows = f"windows W={self.window} non-overlapping (end-aligned last)"
-        else:
-            windows = f"windows W={self.window} O={self.overlap} seam={self.seam}"
+        windows = self._windows_card()
         params = ",".join(f"{k}={v}" for k, v in sorted(self.post_filter_params.items()))
         post = self.post_filter + (f"({params})" if params else "")
         vel = "mm/frame" if self.accel_units == "mm/frame^2" else "mm/s"
@@ -234,7 +323,9 @@ class EvalResult:
     ``accel_error``, ``vel_error``, ``pck150``, ``auc``, and ``pve`` when vertices were given) to
     values; ``per_frame[name][metric]`` are time-aligned arrays with NaN where a frame or term was
     excluded (positional metrics (T,), velocity (T−1,), acceleration (T−2,)).
-    ``n_frames`` counts the evaluated (valid) frames, ``n_accel_terms`` the acceleration terms.
+    ``n_frames`` counts the evaluated (valid) frames, ``n_accel_terms`` the acceleration terms,
+    ``n_seam_terms`` those of them that cross a window seam of the protocol's plan
+    (:meth:`WindowPlan.seam_terms`) and ``seam_fraction`` = n_seam_terms / n_accel_terms.
     """
 
     metrics: Mapping[str, float]
@@ -245,6 +336,8 @@ class EvalResult:
     n_accel_terms: int
     card: str
     protocol: Protocol
+    n_seam_terms: int = 0
+    seam_fraction: float = float("nan")
 
     def to_dict(self) -> dict:
         """A JSON-serialisable summary (without the per-frame curves)."""
@@ -254,6 +347,8 @@ class EvalResult:
             "n_frames": self.n_frames,
             "n_sequences": self.n_sequences,
             "n_accel_terms": self.n_accel_terms,
+            "n_seam_terms": self.n_seam_terms,
+            "seam_fraction": self.seam_fraction,
             "card": self.card,
         }
 
@@ -342,6 +437,8 @@ def evaluate(sequences: Iterable[EvalSequence], protocol: Protocol) -> EvalResul
 
     Positional metrics average over all evaluated frames of all sequences; ``accel``,
     ``accel_error`` and ``vel_error`` average over all kept terms (each weighted by its count).
+    The card (and ``seam_fraction``) reports how many of the kept acceleration terms cross a
+    seam of the protocol's windows, for sequences whose frames all got a prediction.
     With ``use_valid_mask``, frames whose ``valid`` is False are excluded and terms touching them
     dropped; a sequence without a mask counts all its frames. A metric with no term at all (e.g.
     every sequence shorter than 3 frames for acceleration) is NaN and logged as a warning.
@@ -351,11 +448,15 @@ def evaluate(sequences: Iterable[EvalSequence], protocol: Protocol) -> EvalResul
     per_frame: dict[str, dict[str, np.ndarray]] = {}
     per_sequence: dict[str, dict[str, float]] = {}
     totals: dict[str, list[float]] = {}
+    n_seam = 0
     for seq in sequences:
         valid = np.ones(seq.num_frames, dtype=bool)
         if protocol.use_valid_mask and seq.valid is not None:
             valid = seq.valid
         curves = _curves(seq, protocol, valid) if valid.any() else {}
+        if "accel_error" in curves:
+            kept = ~np.isnan(curves["accel_error"])
+            n_seam += int((protocol.plan(seq.num_frames).seam_terms() & kept).sum())
         per_frame[seq.name] = curves
         sums = _sums(curves)
         per_sequence[seq.name] = {
@@ -376,7 +477,11 @@ def evaluate(sequences: Iterable[EvalSequence], protocol: Protocol) -> EvalResul
     if n_frames == 0:
         raise ValueError("evaluate: every frame of every sequence is invalid; nothing to score")
     n_accel = int(totals.get("accel_error", [0.0, 0])[1])
-    card = f"{protocol.card()} | {n_frames} frames, {len(sequences)} sequences"
+    seam_fraction = n_seam / n_accel if n_accel else float("nan")
+    card = (
+        f"{protocol.card()} | {100 * seam_fraction:.1f} % of accel terms across a window seam | "
+        f"{n_frames} frames, {len(sequences)} sequences"
+    )
     log.info("evaluate: %s", card)
     return EvalResult(
         metrics=MappingProxyType(result_metrics),
@@ -387,4 +492,6 @@ def evaluate(sequences: Iterable[EvalSequence], protocol: Protocol) -> EvalResul
         n_accel_terms=n_accel,
         card=card,
         protocol=protocol,
+        n_seam_terms=n_seam,
+        seam_fraction=seam_fraction,
     )

@@ -18,10 +18,20 @@ Seam modes (MEVA_REFERENCE §5):
 - ``blend``: windows as for ``cut`` (stride W−O, end-aligned last window, no duplicate); inside
   each overlap the two windows are cross-faded linearly, weights normalised to sum to one per
   frame. Frames covered by a single window are copied unchanged.
+- ``complete``: VIBE's evaluator (MEVA_REFERENCE §5.4): non-overlapping windows at 0, W, 2W, …
+  while they fit, **complete windows only**: the N mod W tail frames, and every frame of a
+  sequence shorter than W, get no prediction (:meth:`WindowPlan.covered`; the evaluation stage
+  scores the covered prefix only).
 
-Sequences shorter than W are padded at the end by repeating the last frame, and the output is
-cropped back to N frames: they are never skipped. Frame indices are 0-based; local indices count
-from a window's first frame.
+Except under ``complete``, sequences shorter than W are padded at the end by repeating the last
+frame, and the output is cropped back to N frames: they are never skipped.
+
+:meth:`WindowPlan.seam_terms` marks the acceleration terms (frames t, t+1, t+2) that cross a
+seam: whose three output frames are not all copied from one and the same window (a cut between
+windows, or a blended frame). With ``cut`` each seam touches 2 terms, so with O = 10 about
+2/(W − O) of them: 32 % for W = 16, 9 % for W = 30, 2 % for W = 90 on 300-frame sequences.
+
+Frame indices are 0-based; local indices count from a window's first frame.
 """
 
 from __future__ import annotations
@@ -40,7 +50,7 @@ __all__ = ["SEAM_MODES", "WindowPiece", "WindowPlan", "plan_windows", "run_windo
 
 log = logging.getLogger(__name__)
 
-SEAM_MODES: tuple[str, ...] = ("none", "cut", "blend")
+SEAM_MODES: tuple[str, ...] = ("none", "cut", "blend", "complete")
 
 TensorOrDict = torch.Tensor | Mapping[str, torch.Tensor]
 
@@ -104,6 +114,32 @@ class WindowPlan:
             count[s + piece.local_start : s + piece.local_stop] += 1
         return count[: self.num_frames]
 
+    def covered(self) -> np.ndarray:
+        """(N,) bool: the output frames some window predicts (all but ``complete``'s tail)."""
+        return self.piece_count() > 0
+
+    def frame_sources(self) -> np.ndarray:
+        """(N,) int: the window each output frame is copied from; −1 where it is blended from
+        several windows (or, under ``complete``, not predicted)."""
+        source = np.full(self.padded_length, -1, dtype=np.int64)
+        count = np.zeros(self.padded_length, dtype=np.int64)
+        for piece in self.pieces:
+            s = self.starts[piece.window]
+            frames = slice(s + piece.local_start, s + piece.local_stop)
+            count[frames] += 1
+            source[frames] = np.where(piece.weights == 1.0, piece.window, -1)
+        source[count != 1] = -1
+        return source[: self.num_frames]
+
+    def seam_terms(self) -> np.ndarray:
+        """(max(N − 2, 0),) bool: acceleration term t (frames t, t+1, t+2) crosses a seam — its
+        three frames are not all copied from the same single window."""
+        if self.num_frames < 3:
+            return np.zeros(0, dtype=bool)
+        src = self.frame_sources()
+        same = (src[:-2] == src[1:-1]) & (src[1:-1] == src[2:]) & (src[:-2] >= 0)
+        return ~same
+
     @property
     def seams(self) -> tuple[int, ...]:
         """Output frames where the output switches to a new window (cut frames; blend centres)."""
@@ -137,6 +173,11 @@ def _plan_none(padded: int, window: int) -> tuple[list[int], list[WindowPiece]]:
         starts.append(padded - window)
         pieces.append(_ones_piece(len(starts) - 1, window - remainder, window))
     return starts, pieces
+
+
+def _plan_complete(num_frames: int, window: int) -> tuple[list[int], list[WindowPiece]]:
+    starts = _regular_starts(num_frames, window, window)
+    return starts, [_ones_piece(k, 0, window) for k in range(len(starts))]
 
 
 def _plan_cut(padded: int, window: int, overlap: int) -> tuple[list[int], list[WindowPiece]]:
@@ -181,7 +222,8 @@ def plan_windows(num_frames: int, window: int, overlap: int = 0, seam: str = "no
     """Plan the windows of a ``num_frames`` sequence for windows of ``window`` frames.
 
     ``overlap`` O (frames shared by consecutive windows) must satisfy 0 ≤ O < W; it must be even
-    for ``cut`` and is ignored by ``none`` (which has no overlap but the end-aligned last window).
+    for ``cut`` and is ignored by ``none`` (which has no overlap but the end-aligned last window)
+    and ``complete`` (no overlap, no end-aligned window: the tail is not predicted).
     """
     num_frames = checked_int(num_frames, "num_frames", 1)
     window = checked_int(window, "window", 1)
@@ -195,7 +237,9 @@ def plan_windows(num_frames: int, window: int, overlap: int = 0, seam: str = "no
             f"overlap: seam='cut' cuts mid-overlap and needs an even overlap, got {overlap}"
         )
     padded = max(num_frames, window)
-    if seam == "none":
+    if seam == "complete":
+        starts, pieces = _plan_complete(num_frames, window)
+    elif seam == "none":
         starts, pieces = _plan_none(padded, window)
     elif seam == "cut":
         starts, pieces = _plan_cut(padded, window, overlap)
@@ -301,12 +345,18 @@ def run_windowed(
     ``inputs`` is a tensor (N, ...) or a dict of tensors sharing N; ``fn`` receives the same kind
     of object batched as (B, W, ...) with B ≤ ``chunk_size`` and returns a tensor or a dict of
     tensors (B, W, ...). At most ``chunk_size`` windows exist at once (bounded memory). The result
-    has the structure of ``fn``'s output with leading length N. Runs under ``torch.no_grad()``.
+    has the structure of ``fn``'s output with leading length N (under ``complete``, zeros on the
+    tail frames no whole window covers). Runs under ``torch.no_grad()``.
     """
     chunk_size = checked_int(chunk_size, "chunk_size", 1)
     named, inputs_are_dict = _as_input_dict(inputs)
     num_frames = _sequence_length(named)
     plan = plan_windows(num_frames, window, overlap, seam)
+    if plan.num_windows == 0:
+        raise ValueError(
+            f"seam='complete': a {num_frames}-frame sequence has no complete window of {window} "
+            "frames (VIBE's evaluator skips it; so does the evaluation stage)"
+        )
     device = next(iter(named.values())).device
     starts = torch.tensor(plan.starts, dtype=torch.long, device=device)
     local = torch.arange(plan.window, device=device)

@@ -11,7 +11,7 @@ builders split a key at its first and last ``/``.
 - ``accel_over_time`` (supp. Fig. 1) reads ``per_frame.npz`` of each row's eval artifact:
   ``".../accel_error"``, the per-term acceleration error (T−2,) in the protocol's units, NaN
   where a term was dropped (``.../mpjpe`` (T,) is there too, unused). The window seams come
-  from the artifact's own eval config (:func:`meva.evaluation.plan_windows`).
+  from the artifact's own eval config (:meth:`meva.evaluation.Protocol.plan`).
 - ``coarse_vs_fine`` (Fig. 4) reads ``coarse_fine.npz`` of MEVA's eval artifact:
   ``".../gt_joints"``, ``".../vme_joints"`` and ``".../mrr_joints"``, each (T, 14, 3) common-14
   joints in metres (ground truth, NaN on frames the protocol excludes; the coarse VME motion
@@ -101,7 +101,7 @@ def _eval_config(result: RunResult) -> Mapping:
 
 def _accel_over_time(spec: FigureSpec, results: Sequence[RunResult], path: Path) -> Path:
     from meva.evaluation.figures import plot_accel_error_over_time
-    from meva.evaluation.windows import plan_windows
+    from meva.evaluation.protocol import Protocol
 
     test_set = _test_set(spec, results[0])
     per_row = []
@@ -118,8 +118,7 @@ def _accel_over_time(spec: FigureSpec, results: Sequence[RunResult], path: Path)
     name = max(sorted(common), key=lambda s: per_row[0][s].size)
     eval_cfg = _eval_config(results[0])
     frames = per_row[0][name].size + 2
-    seams = plan_windows(frames, int(eval_cfg["window"]), int(eval_cfg["overlap"]),
-                         str(eval_cfg["seam"])).seams  # fmt: skip
+    seams = Protocol.from_mapping(eval_cfg).plan(frames).seams
     labels = {r.plan.row_id: row.label for r in results for row in spec.rows
               if row.id == r.plan.row_id}  # fmt: skip
     curves = {labels[r.plan.row_id]: c[name] for r, c in zip(results, per_row, strict=True)}

@@ -25,6 +25,7 @@ another size than the model was trained on.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import time
@@ -99,6 +100,17 @@ def _scored_gt(seq: VideoSequence, protocol: Protocol) -> np.ndarray:
     return gt
 
 
+def _leading(seq: VideoSequence, frames: int) -> VideoSequence:
+    """``seq`` cut to its first ``frames`` frames (the frames ``seam=complete`` predicts)."""
+    if frames == seq.num_frames:
+        return seq
+    cut = {f.name: getattr(seq, f.name) for f in dataclasses.fields(seq)}
+    for key, value in cut.items():
+        if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == seq.num_frames:
+            cut[key] = value[:frames]
+    return dataclasses.replace(seq, **cut)
+
+
 def _per_frame(curves: Mapping[str, np.ndarray], frames: int) -> dict[str, np.ndarray]:
     """The ``accel_error`` (T−2,) and ``mpjpe`` (T,) curves of one sequence; all-NaN when the
     protocol kept none of its frames (``evaluate`` gives such a sequence no curves)."""
@@ -148,6 +160,12 @@ def evaluate_sequences(
         if gt is None:
             raise ValueError(f"sequence {seq.dataset}/{seq.name}: no {key} labels to score")
         name = f"{seq.dataset}/{seq.name}"
+        scored = protocol.scored_frames(seq.num_frames)
+        if scored == 0:  # seam=complete (VIBE's evaluator) drops sequences shorter than W
+            log.info("evaluate: %s (%d frames) is shorter than one window; not scored <eval.seam"
+                     "=complete>", name, seq.num_frames)  # fmt: skip
+            continue
+        seq = _leading(seq, scored)
         features = torch.from_numpy(np.ascontiguousarray(seq.features, dtype=np.float32))
         with torch.no_grad():
             stitched = predict_sequence(model, features, protocol.window, protocol.overlap,

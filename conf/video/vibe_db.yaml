@@ -13,6 +13,13 @@ crop_scale: 1.2
 openpose_fallback: true
 # Memory-map large arrays of uncompressed databases instead of reading them into RAM.
 mmap: true
+# true = select the checkpoint on MPI-INF-3DHP's *test* database, as the released VIBE and MEVA
+# do (the `val_on_test` entry replaces splits.val): the test data then chooses the model, and
+# every report row made with it is flagged "selected on test". A splits.val entry with
+# db_split: test is refused unless this is true.
+select_on_test: false
+val_on_test:
+  mpii3d: {db_split: test, stride: 90, w_smpl: 0.0, w_3d: 1.0, valid_key: null}
 # Per split, the databases to read (MEVA's released train_meva_2, reference §4.4): strides
 # 3DPW 22, MPI-INF-3DHP 90, H36M 45, InstaVariety 90, PennAction 22; w_smpl / w_3d weight the
 # SMPL and 3D losses (H36M w_smpl 0 = the paper's "without H36M SMPL"; a has_smpl key in the
@@ -24,9 +31,10 @@ splits:
     3dpw: {db_split: train, stride: 22, w_smpl: 1.0, w_3d: 1.0, valid_key: null}
     mpii3d: {db_split: train, stride: 90, w_smpl: 0.0, w_3d: 1.0, valid_key: null}
     h36m: {db_split: train, stride: 45, w_smpl: 0.0, w_3d: 1.0, valid_key: null}
-  # The released model selects its checkpoint on MPI-INF-3DHP's test database.
+  # Checkpoint selection on a database that is not a test set: 3DPW's validation sequences
+  # (3dpw_val_db.pt, VIBE's threedpw_utils builds it beside train and test).
   val:
-    mpii3d: {db_split: test, stride: 90, w_smpl: 0.0, w_3d: 1.0, valid_key: null}
+    3dpw: {db_split: val, stride: 90, w_smpl: 1.0, w_3d: 1.0, valid_key: valid}
   test:
     3dpw: {db_split: test, stride: 90, w_smpl: 1.0, w_3d: 1.0, valid_key: valid}
     mpii3d: {db_split: test, stride: 90, w_smpl: 0.0, w_3d: 1.0, valid_key: null}

@@ -31,6 +31,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from meva.config_checks import check_video_config
 from meva.store import RunStore, run_stage, select, stage_key
 from meva.store.artifact import CONFIG_NAME, MANIFEST_NAME, METRICS_NAME, Status
 from meva.store.provenance import fingerprint_files
@@ -123,6 +124,8 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
     target = "eval" if cfg.stage in ("all", "plan") else cfg.stage
     if target not in STAGE_CHAIN:
         raise ValueError(f"stage: expected one of {list(TARGETS)}, got {cfg.stage!r}")
+    if target in ("video", "eval"):
+        check_video_config(cfg)
     plans: dict[str, StagePlan] = {}
     if needs_vae(cfg) or target == "vae":
         config = _subset(cfg, ["motion", "augment", "vae", "body", "seed", "trainer"])

@@ -252,3 +252,30 @@ def test_regenerating_from_the_same_store_gives_the_same_files(composer, tmp_pat
     assert "| Table 4 — ablation of MEVA | [table4_meva_ablation.md](table4_meva_ablation.md) · " \
            "[csv](table4_meva_ablation.csv) | 3/3 rows done |" in index  # fmt: skip
     assert "| 1/2 rows done (not run) |" in index  # Table 2: MEVA done, VIBE not run
+
+
+def test_rows_selected_on_test_data_are_flagged(tmp_path) -> None:
+    """A run that chose its checkpoint on a test database (video.select_on_test=true) has its
+    row labelled "selected on test" in the Markdown and the CSV."""
+    from meva.report.compose import RowComposer
+
+    extra = [f"paths.root_dir={tmp_path}", "+video.select_on_test=true"]
+    composer = RowComposer(ROOT, "quickstart", extra)
+    for (row, seed), numbers in NUMBERS.items():
+        if seed == 0:
+            make_done(plan_of(composer, "eval", OVERRIDES[row], seed, row),
+                      eval_metrics(*numbers), _per_sequence)  # fmt: skip
+    settings = ReportSettings(root=ROOT, overrides=tuple(extra), out_dir=tmp_path / "reports",
+                              tables=(TABLE4,), figures=(), seeds=(0,))  # fmt: skip
+    assert generate(settings).ok
+    md = _md(tmp_path)
+    assert "| MEVA (selected on test) | 90.0 / 55.0 / 11.0 |" in md
+    assert {r["label"] for r in _csv(tmp_path) if r["row_id"] == "meva"} == {
+        "MEVA (selected on test)"
+    }
+
+
+def test_rows_validated_off_test_carry_no_flag(composer, tmp_path) -> None:
+    _fill(composer, seeds=(0,))
+    generate(_settings(tmp_path, seeds=(0,)))
+    assert "selected on test" not in _md(tmp_path)

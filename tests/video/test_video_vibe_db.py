@@ -237,7 +237,11 @@ def test_the_config_groups_compose_and_build(tmp_path):
         },
     )
     with initialize_config_dir(config_dir=str(conf), version_base=None):
-        cfg = compose("config", overrides=["video=vibe_db", f"video.db_dir={tmp_path}"])
+        # The originals' validation on MPI-INF-3DHP test, behind its switch; the body and
+        # regressor paths satisfy the real-data checks (vibe_split builds no body).
+        cfg = compose("config", overrides=["video=vibe_db", f"video.db_dir={tmp_path}",
+                                           "video.select_on_test=true", "body=smpl",
+                                           "body.h36m_regressor_path=/unused.npy"])  # fmt: skip
         synthetic_cfg = compose("config").video
     parts = video_split(cfg, "val")
     assert list(parts) == ["mpii3d"] and parts["mpii3d"].sequences[0].num_frames == 100

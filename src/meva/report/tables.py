@@ -22,6 +22,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
 from meva.report.compose import RowIssue
 from meva.report.results import MissingMetricError, RunResult, metric_value
 from meva.report.specs import DatasetSpec, MetricSpec, RowSpec, TableSpec
@@ -72,6 +74,12 @@ class TableRow:
     n_done: int
     n_requested: int
     facts: Mapping[str, str] = field(default_factory=dict)
+    flags: tuple[str, ...] = ()
+
+    @property
+    def label(self) -> str:
+        """The row's label with its flags, e.g. ``MEVA (selected on test)``."""
+        return self.spec.label + "".join(f" ({f})" for f in self.flags)
 
 
 @dataclass(frozen=True)
@@ -148,6 +156,18 @@ def _cell(
     return Cell(tuple(values), tuple(keys), tuple(seeds), paper, paper_note, source, empty)
 
 
+SELECTED_ON_TEST = "selected on test"
+
+
+def row_flags(results: Sequence[RunResult]) -> tuple[str, ...]:
+    """Warnings a row's label carries: ``selected on test`` when any of its runs validated
+    (selected its checkpoint) on a test database (``video.select_on_test=true``)."""
+    selected = any(
+        OmegaConf.select(r.plan.cfg, "video.select_on_test", default=False) is True for r in results
+    )
+    return (SELECTED_ON_TEST,) if selected else ()
+
+
 def build_table(
     spec: TableSpec,
     runs: Mapping[str, Sequence[RunResult | RowIssue]],
@@ -168,7 +188,8 @@ def build_table(
             for m in spec.metrics
         }
         rows.append(TableRow(row, state, cells, results, issues, sum(r.done for r in results),
-                             len(entries), (config_facts or {}).get(row.id, {})))  # fmt: skip
+                             len(entries), (config_facts or {}).get(row.id, {}),
+                             row_flags(results)))  # fmt: skip
     return Table(spec, tuple(rows), tuple(dict.fromkeys(problems)))
 
 
@@ -230,7 +251,7 @@ def _table_lines(table: Table) -> list[str]:
     spec = table.spec
     lines = _header(table)
     for row in table.rows:
-        cells = [_escape(row.spec.label),
+        cells = [_escape(row.label),
                  *(_escape(row.facts.get(c, "")) for c in spec.config_columns)]  # fmt: skip
         for d in spec.datasets:
             cs = [(row.cells[(d.id, m.id)], m) for m in spec.metrics]
@@ -364,7 +385,7 @@ def render_csv(table: Table) -> str:
             for m in table.spec.metrics:
                 cell = row.cells[(d.id, m.id)]
                 writer.writerow({
-                    "table": table.spec.name, "row_id": row.spec.id, "label": row.spec.label,
+                    "table": table.spec.name, "row_id": row.spec.id, "label": row.label,
                     "dataset": d.id, "paper_dataset": d.paper, "ours_source": cell.source or "",
                     "metric": m.id, "unit": m.unit, "ours_mean": _full(cell.mean),
                     "ours_std": _full(cell.std), "n": cell.n,

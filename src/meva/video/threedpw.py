@@ -15,6 +15,10 @@ needs the rest pelvis of the person's shape; it comes from the given body model 
 body's pelvis differs from SMPL's by a few centimetres, so pass the SMPL model when translation
 matters). Frames whose camera pose is invalid keep ``valid`` False; if their extrinsics are not a
 rotation, the nearest valid frame's camera is used so the clip stays finite.
+
+:func:`threedpw_split` is ``video=threedpw`` (``conf/video/threedpw.yaml``): the persons of a
+split as :class:`~meva.video.dataset.VideoSequence` objects, with the features a frame-wise
+backbone saved for them (3DPW ships no features).
 """
 
 from __future__ import annotations
@@ -29,11 +33,21 @@ import numpy as np
 import torch
 
 from meva.geometry.body import BodyModel
+from meva.geometry.joints import COMMON14_NAMES
 from meva.motion.clip import MotionClip
-from meva.video.camera import smpl_to_camera
+from meva.plain_config import plain
+from meva.video.camera import bbox_from_keypoints, normalize_to_crop, smpl_to_camera
+from meva.video.dataset import VideoDatasetPart, VideoSequence
 from meva.video.joblib_reader import load_pickled
 
-__all__ = ["THREEDPW_FPS", "ThreeDPWPerson", "read_3dpw_sequence", "read_3dpw_split"]
+__all__ = [
+    "OPENPOSE18_NAMES",
+    "THREEDPW_FPS",
+    "ThreeDPWPerson",
+    "read_3dpw_sequence",
+    "read_3dpw_split",
+    "threedpw_split",
+]
 
 log = logging.getLogger(__name__)
 
@@ -231,3 +245,109 @@ def read_3dpw_split(
         sum(p.clip.num_frames for p in people),
     )
     return people
+
+
+# ----------------------------------------------------------------------------------------------
+# video=threedpw: the sequence files as a video source
+
+# OpenPose's 18 COCO keypoints, the order of 3DPW's ``poses2d`` (facts of the format).
+OPENPOSE18_NAMES = (
+    "nose", "neck", "rshoulder", "relbow", "rwrist", "lshoulder", "lelbow", "lwrist", "rhip",
+    "rknee", "rankle", "lhip", "lknee", "lankle", "reye", "leye", "rear", "lear",
+)  # fmt: skip
+_KEYPOINT_CONFIDENCE = 0.3  # VIBE's VIS_THRESH for the keypoints a box is drawn around
+
+
+def _common14_keypoints(kp18: np.ndarray | None, frames: int) -> np.ndarray:
+    """(T, 18, 3) OpenPose pixels + confidence → (T, 14, 3) common-14 by name (head top: 0)."""
+    out = np.zeros((frames, len(COMMON14_NAMES), 3))
+    if kp18 is None:
+        return out
+    for k, name in enumerate(COMMON14_NAMES):
+        if name in OPENPOSE18_NAMES:
+            out[:, k] = kp18[:, OPENPOSE18_NAMES.index(name)]
+    return out
+
+
+def _crop_keypoints(kp: np.ndarray, crop_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """Common-14 pixel keypoints (T, 14, 3) → (crop-normalised keypoints (T, 14, 3), boxes (T, 4)).
+
+    The box of a frame is the square around its keypoints of confidence > 0.3; a frame with none
+    borrows the nearest frame's box, and its keypoints keep confidence 0."""
+    confident = kp[..., 2] > _KEYPOINT_CONFIDENCE
+    has_box = confident.any(axis=1)
+    out = np.zeros_like(kp)
+    bbox = np.zeros((kp.shape[0], 4))
+    if not has_box.any():
+        return out, bbox
+    boxes = bbox_from_keypoints(kp[has_box, :, :2], scale=1.0, confidence=confident[has_box])
+    good = np.flatnonzero(has_box)
+    nearest = good[np.abs(np.arange(kp.shape[0])[:, None] - good[None]).argmin(axis=1)]
+    bbox = np.empty((kp.shape[0], 4))
+    bbox[good] = boxes
+    bbox = bbox[nearest]
+    out[..., :2] = normalize_to_crop(kp[..., :2], bbox, scale=crop_scale)
+    out[..., 2] = np.where(confident, kp[..., 2], 0.0)
+    return out, bbox
+
+
+def _features(root: Path, folder: str, name: str, frames: int) -> np.ndarray:
+    path = root / "features" / folder / f"{name}.npy"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"{path}: no features for 3DPW person {name!r}; 3DPW ships none: save your frame-wise "
+            f"backbone's features of its {frames} frames there as a (T, D) float32 array"
+        )
+    features = np.load(path, mmap_mode="r")
+    if features.ndim != 2 or features.shape[0] != frames:
+        raise ValueError(f"{path}: expected features of shape ({frames}, D), got {features.shape}")
+    return features
+
+
+def _person_sequence(
+    person: ThreeDPWPerson, root: Path, folder: str, body: BodyModel, entry: Mapping[str, Any],
+    crop_scale: float,
+) -> VideoSequence:  # fmt: skip
+    """One person as a :class:`VideoSequence` with camera-frame SMPL labels from ``body``."""
+    clip, T = person.clip, person.clip.num_frames
+    pose = torch.as_tensor(clip.poses.reshape(T, 24, 3), dtype=torch.float32)
+    betas = torch.as_tensor(clip.betas, dtype=torch.float32)
+    trans = torch.as_tensor(clip.trans, dtype=torch.float32)
+    with torch.no_grad():
+        joints14 = body.common14(pose, betas, trans).numpy()
+        joints24 = body.joints(pose, betas, trans).numpy()
+    kp2d, bbox = _crop_keypoints(_common14_keypoints(person.keypoints2d, T), crop_scale)
+    return VideoSequence(
+        name=clip.name, dataset="3dpw", subject=clip.subject, fps=clip.fps,
+        features=_features(root, folder, clip.name, T), kp2d=kp2d.astype(np.float32),
+        w_smpl=np.full(T, float(entry["w_smpl"]), dtype=np.float32),
+        w_3d=np.full(T, float(entry["w_3d"]), dtype=np.float32), valid=person.valid.copy(),
+        joints3d=joints14.astype(np.float32), joints3d_smpl24=joints24.astype(np.float32),
+        pose=clip.poses.reshape(T, 72).astype(np.float32),
+        betas=np.tile(clip.betas.astype(np.float32), (T, 1)), trans=clip.trans.astype(np.float32),
+        bbox=bbox.astype(np.float32), frame_id=person.frame_ids.copy(),
+    )  # fmt: skip
+
+
+def threedpw_split(
+    video_cfg: Mapping[str, Any], split: str, body: BodyModel
+) -> dict[str, VideoDatasetPart]:
+    """``video=threedpw``: every person of ``{db_dir}/sequenceFiles/<split>/*.pkl`` as one
+    ``3dpw`` dataset (camera-frame labels from ``body``, ``valid`` = ``campose_valid``, the
+    OpenPose keypoints as common-14 crop keypoints) with the features saved under
+    ``{db_dir}/features/<split folder>/<sequence>_<person>.npy``."""
+    cfg = dict(plain(video_cfg))
+    splits = cfg["splits"]
+    if split not in splits:
+        raise ValueError(f"video.splits: expected one of {sorted(splits)}, got {split!r}")
+    entry = dict(splits[split])
+    unknown = sorted(set(entry) - {"stride", "w_smpl", "w_3d"})
+    if unknown:
+        raise ValueError(f"video.splits.{split}: unknown key(s) {unknown}; expected stride, "
+                         "w_smpl, w_3d")  # fmt: skip
+    root = Path(cfg["db_dir"])
+    people = read_3dpw_split(root, split, body=body, frame="camera")
+    folder = _SPLIT_FOLDERS[split]
+    sequences = [_person_sequence(p, root, folder, body, entry, float(cfg["crop_scale"]))
+                 for p in people]  # fmt: skip
+    return {"3dpw": VideoDatasetPart(name="3dpw", sequences=sequences, stride=int(entry["stride"]))}

@@ -44,6 +44,7 @@ __all__ = [
     "db_path",
     "db_sequences",
     "read_vibe_db",
+    "split_entries",
     "to_common14",
     "vibe_split",
 ]
@@ -380,6 +381,31 @@ class VibeSplitEntry:
     valid_key: str | None
 
 
+def split_entries(cfg: Mapping[str, Any], split: str) -> dict[str, Mapping[str, Any]]:
+    """The database entries of ``split``: ``splits.<split>``, except that with
+    ``select_on_test: true`` the validation split is ``val_on_test`` (the originals' checkpoint
+    selection on MPI-INF-3DHP's test database). Without the switch a validation entry on a
+    ``test`` database is refused."""
+    select_on_test = cfg.get("select_on_test", False)
+    if not isinstance(select_on_test, bool):
+        raise TypeError(f"video.select_on_test: expected true or false, got {select_on_test!r}")
+    if split == "val" and select_on_test:
+        log.warning("Selecting the checkpoint on test data <video.select_on_test=true>: %s",
+                    sorted(cfg["val_on_test"]))  # fmt: skip
+        return dict(cfg["val_on_test"])
+    entries = dict(cfg["splits"][split])
+    if split == "val":
+        on_test = sorted(d for d, e in entries.items() if e.get("db_split") == "test")
+        if on_test:
+            raise ValueError(
+                f"video.splits.val.{on_test[0]}.db_split=test: the checkpoint would be selected "
+                "on a test database; validate on a non-test one (the default: 3dpw val), or set "
+                "video.select_on_test=true to select on test knowingly (its rows are flagged "
+                "'selected on test')"
+            )
+    return entries
+
+
 def vibe_split(video_cfg: Mapping[str, Any], split: str) -> dict[str, VideoDatasetPart]:
     """The databases of ``split`` as :class:`~meva.video.dataset.VideoDatasetPart` objects."""
     cfg = dict(plain(video_cfg))
@@ -387,7 +413,7 @@ def vibe_split(video_cfg: Mapping[str, Any], split: str) -> dict[str, VideoDatas
     if split not in splits:
         raise ValueError(f"split: expected one of {sorted(splits)}, got {split!r}")
     parts = {}
-    for dataset, entry in splits[split].items():
+    for dataset, entry in split_entries(cfg, split).items():
         spec = VibeSplitEntry(**entry)
         path = db_path(cfg["db_dir"], dataset, spec.db_split)
         log.info("Reading %s <video.splits.%s.%s>", path, split, dataset)

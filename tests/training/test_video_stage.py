@@ -6,6 +6,7 @@ sizes)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 from pathlib import Path
@@ -362,3 +363,32 @@ def test_no_pretrained_vae_needs_no_artifact_and_normalises_from_the_data(root) 
     std = state["vae.pose_std"]
     # Statistics of the training split's SMPL labels, not the identity defaults.
     assert not torch.allclose(std, torch.ones_like(std)) and bool((std > 0).all())
+
+
+def test_complete_windows_score_the_whole_windows_only(root, trained) -> None:
+    """seam=complete (eval=paper for VIBE): the N mod W tail frames and sequences shorter than W
+    are not scored; the frames of whole windows are, as under non-overlapping windows."""
+    out, _, _ = trained
+    model, _ = load_video_model(out / "model.pt", build_body_model(source="builtin"))
+    sequences = video_split(_cfg(root), "test")["wild"].sequences
+    W = 12
+    lengths = [s.num_frames for s in sequences]
+    short = dataclasses.replace(sequences[0], name="short", **{
+        k: getattr(sequences[0], k)[: W - 1] for k in ("features", "kp2d", "w_smpl", "w_3d",
+        "valid", "joints3d", "joints3d_smpl24", "pose", "betas", "trans", "bbox", "occluded")
+    })  # fmt: skip
+    complete = Protocol(window=W, overlap=None, seam=None, scheme="vibe", use_valid_mask=False)
+    result = eval_stage.evaluate_sequences(model, [*sequences, short], complete)
+    assert result["n_frames"] == sum(n - n % W for n in lengths)
+    assert result["n_sequences"] == len(sequences)  # the 11-frame one is not scored
+    assert (
+        "VIBE's own scheme: windows W=12 non-overlapping, complete windows only" in result["card"]
+    )
+    # The scored frames are those of the non-overlapping plan's whole windows.
+    none = Protocol(window=W, overlap=0, seam="none", use_valid_mask=False)
+    cropped = [dataclasses.replace(s, **{k: getattr(s, k)[: s.num_frames - s.num_frames % W]
+               for k in ("features", "kp2d", "w_smpl", "w_3d", "valid", "joints3d",
+                         "joints3d_smpl24", "pose", "betas", "trans", "bbox", "occluded")})
+               for s in sequences]  # fmt: skip
+    reference = eval_stage.evaluate_sequences(model, cropped, none)
+    assert result["metrics"]["mpjpe"] == pytest.approx(reference["metrics"]["mpjpe"])

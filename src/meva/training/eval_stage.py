@@ -166,6 +166,7 @@ def evaluate_sequences(
                      "=complete>", name, seq.num_frames)  # fmt: skip
             continue
         seq = _leading(seq, scored)
+        gt = getattr(seq, key)
         features = torch.from_numpy(np.ascontiguousarray(seq.features, dtype=np.float32))
         with torch.no_grad():
             stitched = predict_sequence(model, features, protocol.window, protocol.overlap,

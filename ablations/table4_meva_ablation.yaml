@@ -10,6 +10,11 @@ metrics:
   - {id: mpjpe, label: MPJPE, unit: mm}
   - {id: pa_mpjpe, label: PA-MPJPE, unit: mm}
   - {id: accel_error, label: ACC-ERR, unit: mm/frame²}
+# Not in the paper: the within-window motion (meva.evaluation.motion; issue #20), in the notes.
+note_metrics:
+  - {id: vme_motion_error, label: VME motion err, unit: mm}
+  - {id: motion_error, label: MRR motion err, unit: mm}
+  - {id: gt_motion, label: GT motion, unit: mm}
 datasets:
   - id: 3dpw
     paper: 3DPW

@@ -83,6 +83,27 @@ def test_mean_std_and_n_over_seeds_next_to_the_paper(composer, tmp_path) -> None
     assert "experiment=quickstart" in md and "Not run yet" not in md
 
 
+def test_table4_notes_the_within_window_motion_of_every_row(composer, tmp_path) -> None:
+    """note_metrics are printed per row under the table (mean ± std over seeds), not as
+    columns; an artifact without them shows them missing without making the table fail."""
+    for (row, seed), numbers in NUMBERS.items():
+        metrics = eval_metrics(*numbers)
+        if row != "no_pretrained_vae":  # an artifact from before the measure
+            motion = {"vme_motion_error": 40.0 + seed, "motion_error": 30.0 - seed,
+                      "gt_motion": 38.0}  # fmt: skip
+            metrics["test"]["wild"].update(motion)
+        make_done(plan_of(composer, "eval", OVERRIDES[row], seed, row), metrics, _per_sequence)
+    summary = generate(_settings(tmp_path, seeds=(0, 1)))
+    assert summary.ok
+    md = _md(tmp_path)
+    notes = md.split("## Notes")[1].split("## Protocol")[0]
+    assert ("- MEVA, 3DPW (wild): VME motion err 40.5 ± 0.7 / MRR motion err 29.5 ± 0.7 / "
+            "GT motion 38.0 ± 0.0") in notes  # fmt: skip
+    assert "- MEVA-without using pretrained VAE, 3DPW (wild): VME motion err missing" in notes
+    assert "VME motion err" not in md.split("## Notes")[0].split("\n\n")[2]  # not a column
+    assert all(r["metric"] in ("mpjpe", "pa_mpjpe", "accel_error") for r in _csv(tmp_path))
+
+
 def test_every_number_traces_to_a_key_listed_in_the_table(composer, tmp_path) -> None:
     _fill(composer)
     generate(_settings(tmp_path, seeds=(0, 1)))

@@ -17,7 +17,9 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from meva.evaluation.metrics import accel_error_per_frame
+from meva.evaluation.motion import MotionTally, plan_segments
 from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
+from meva.evaluation.windows import plan_windows
 from meva.geometry.body import build_body_model
 from meva.geometry.rotations import rot6d_to_rotmat
 from meva.report import figures
@@ -221,6 +223,37 @@ def test_vme_joints_are_the_decoded_coarse_motion_stitched_like_the_output(
     assert np.abs(vme[:7].numpy() - direct["joints3d"][0, :7].numpy()).max() > 1e-5
 
 
+def test_within_window_motion_is_scored_on_the_protocols_windows(root, trained, plain_eval):
+    """metrics.json's motion figures are those of coarse_fine.npz's joints segmented by the
+    protocol's window plan; and a VME held static inside each window reproduces no motion (its
+    error is the ground truth's motion, up to the per-frame shape MRR regresses)."""
+    out, summary = plain_eval
+    joints = _npz(out / "coarse_fine.npz")
+    cfg = _cfg(root)
+    protocol = Protocol.from_mapping(OmegaConf.to_container(cfg.eval, resolve=True))
+    for test, metrics in summary["test"].items():
+        tallies = {"vme": MotionTally(), "mrr": MotionTally()}
+        for key in sorted(k for k in joints if k.startswith(f"{test}/") and "/gt_" in k):
+            gt = joints[key]
+            plan = plan_windows(len(gt), protocol.window, protocol.overlap, protocol.seam)
+            for part, tally in tallies.items():
+                tally.add(joints[key.replace("/gt_", f"/{part}_")], gt, plan_segments(plan))
+        assert metrics["vme_motion_error"] == pytest.approx(tallies["vme"].motion_error, rel=1e-6)
+        assert metrics["motion_error"] == pytest.approx(tallies["mrr"].motion_error, rel=1e-6)
+        assert metrics["gt_motion"] == pytest.approx(tallies["mrr"].gt_motion, rel=1e-6)
+        assert metrics["gt_motion"] > 1.0
+    assert "VME motion err" in (out / "metrics.md").read_text()
+
+    body = build_body_model(**OmegaConf.to_container(cfg.body))
+    model, _ = load_video_model(trained[0] / "model.pt", body)
+    decode = model.decode_motion
+    model.decode_motion = lambda z, frames: decode(z, frames)[:, :1].expand(-1, frames, -1)
+    static = eval_stage.evaluate_sequences(model, video_split(cfg, "test")["wild"].sequences,
+                                           protocol)["metrics"]  # fmt: skip
+    assert static["vme_motion_error"] == pytest.approx(static["gt_motion"], rel=1e-3)
+    assert abs(static["vme_motion_reproduced"]) < 1e-3
+
+
 def test_vme_only_writes_coarse_joints_equal_to_its_output(root, vae_checkpoint, caplog) -> None:
     cfg = _cfg(root, "+ablation=vme_only", "model.training.epochs=1")
     out = root / "runs" / "vme_only"
@@ -233,6 +266,9 @@ def test_vme_only_writes_coarse_joints_equal_to_its_output(root, vae_checkpoint,
     assert len(vme) == 4
     for key in vme:  # without MRR the output pose is the VME pose
         np.testing.assert_array_equal(joints[key], joints[key.replace("/vme_", "/mrr_")])
+    metrics = json.loads((root / "eval" / "vme_only" / "metrics.json").read_text())["test"]
+    for m in metrics.values():
+        assert m["vme_motion_error"] == m["motion_error"] and m["gt_motion"] > 0
 
 
 def test_report_draws_both_figures_from_real_eval_artifacts(root, trained, tmp_path) -> None:

@@ -13,7 +13,9 @@ A table spec (one file per table, the file's stem is the table's name) names:
   dataset name → metric id → value; null = the paper reports none), and optionally ``method``
   (``vae`` tables: which reconstruction to read, default ``vae``), ``in_paper: false`` (our own
   reference row, no paper values), ``reported_only: true`` (a cited method: paper values only);
-- ``config_columns``: optional mapping column header → dotted config path shown per row.
+- ``config_columns``: optional mapping column header → dotted config path shown per row;
+- ``note_metrics``: optional metrics (as ``metrics``) the paper does not report, printed per row
+  and dataset in the page's "Notes" section instead of as columns (e.g. the within-window motion).
 
 ``ablations/figures.yaml`` holds ``figures``: ``id``, ``kind``, ``title``, ``caption``, ``test_set``
 (as a dataset's ``ours``), ``seed``, ``rows`` (as table rows, without paper values), ``joint``.
@@ -53,7 +55,7 @@ FIGURES_FILE = "figures.yaml"
 STAGES = ("vae", "eval")
 _ID = re.compile(r"[a-z0-9][a-z0-9_]*")
 _TABLE_KEYS = {"title", "caption", "stage", "seeds", "metrics", "datasets", "rows",
-               "config_columns"}  # fmt: skip
+               "config_columns", "note_metrics"}  # fmt: skip
 _ROW_KEYS = {"id", "label", "overrides", "paper", "method", "in_paper", "reported_only", "note"}
 _FIGURE_KEYS = {"id", "kind", "title", "caption", "test_set", "seed", "rows", "joint"}
 
@@ -132,6 +134,7 @@ class TableSpec:
     rows: tuple[RowSpec, ...]
     config_columns: Mapping[str, str] = field(default_factory=dict)
     problems: tuple[SpecProblem, ...] = ()
+    note_metrics: tuple[MetricSpec, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -388,7 +391,13 @@ def load_table_spec(path: Path) -> TableSpec:
     table: dict[str, Any] = {"stage": stage}
     table["metrics"] = tuple(_metric(m, check) for m in check.mappings(document, "metrics"))
     table["datasets"] = tuple(_dataset(d, check) for d in check.mappings(document, "datasets"))
-    _unique([m.id for m in table["metrics"]], "metric", check)
+    notes = document.get("note_metrics")
+    notes = (
+        ()
+        if notes is None
+        else tuple(_metric(m, check) for m in check.mappings(document, "note_metrics"))
+    )
+    _unique([m.id for m in (*table["metrics"], *notes)], "metric", check)
     _unique([d.id for d in table["datasets"]], "dataset", check)
     _unique([d.paper for d in table["datasets"]], "dataset paper name", check)
     rows = tuple(_row(r, table, check) for r in check.mappings(document, "rows"))
@@ -405,6 +414,7 @@ def load_table_spec(path: Path) -> TableSpec:
         rows=rows,
         config_columns=_config_columns(document.get("config_columns"), check),
         problems=tuple(check.problems),
+        note_metrics=notes,
     )
 
 

@@ -72,6 +72,7 @@ class TableRow:
     n_done: int
     n_requested: int
     facts: Mapping[str, str] = field(default_factory=dict)
+    notes: Mapping[tuple[str, str], Cell] = field(default_factory=dict)  # note_metrics' cells
 
 
 @dataclass(frozen=True)
@@ -167,8 +168,12 @@ def build_table(
             for d in spec.datasets
             for m in spec.metrics
         }
+        # An artifact older than a note metric just shows it as missing: not a table problem.
+        notes = {(d.id, m.id): _cell(spec, row, d, m, results, state, [])
+                 for d in spec.datasets for m in spec.note_metrics}  # fmt: skip
         rows.append(TableRow(row, state, cells, results, issues, sum(r.done for r in results),
-                             len(entries), (config_facts or {}).get(row.id, {})))  # fmt: skip
+                             len(entries), (config_facts or {}).get(row.id, {}),
+                             notes))  # fmt: skip
     return Table(spec, tuple(rows), tuple(dict.fromkeys(problems)))
 
 
@@ -332,6 +337,28 @@ def _setup_lines(table: Table, context: TableContext) -> list[str]:
     return lines
 
 
+def _notes_lines(table: Table) -> list[str]:
+    """The ``note_metrics`` per row and dataset: ours only (the paper reports none)."""
+    metrics = table.spec.note_metrics
+    if not metrics:
+        return []
+    units = ", ".join(f"{m.label} ({m.unit})" for m in metrics)
+    lines = ["## Notes", "", f"Not in the paper; ours as in the table (mean ± std over the done "
+             f"seeds): {units}.", ""]  # fmt: skip
+    for row in table.rows:
+        if row.spec.reported_only:
+            continue
+        for d in table.spec.datasets:
+            cs = [(row.notes[(d.id, m.id)], m) for m in metrics]
+            texts = [_ours_text(c, m) for c, m in cs]
+            source = cs[0][0].source or "no counterpart"
+            lines.append(
+                f"- {_escape(row.spec.label)}, {d.paper} ({source}): "
+                + " / ".join(f"{m.label} {t}" for (_, m), t in zip(cs, texts, strict=True))
+            )
+    return [*lines, ""]
+
+
 def _requested_seeds(table: Table) -> list[int]:
     return sorted({r.plan.seed for row in table.rows for r in row.results}
                   | {i.seed for row in table.rows for i in row.issues})  # fmt: skip
@@ -341,7 +368,8 @@ def render_markdown(table: Table, context: TableContext) -> str:
     """The table's Markdown page: the table, setup, protocol, runs, not-run commands, problems."""
     spec = table.spec
     out = [f"# {spec.title}", "", spec.caption, "", *_table_lines(table), "",
-           *_setup_lines(table, context), "", "## Protocol", "", *_protocol_lines(table), "",
+           *_setup_lines(table, context), "", *_notes_lines(table), "## Protocol", "",
+           *_protocol_lines(table), "",
            "## Runs", "", *_runs_lines(table, context), ""]  # fmt: skip
     if context.not_run_commands:
         out += ["## Not run yet", "", "Each command runs the missing rows (from the project "

@@ -7,7 +7,9 @@ the protocol ``cfg.eval`` (windows, seams, post-filter, valid mask, joint set), 
 ``out_dir``:
 
 - ``metrics.json``: per test set MPJPE, PA-MPJPE, ACC-ERR, …, PVE where the test set has SMPL
-  labels and MPJPE on frames with an occluded joint where the data marks occlusion; each test
+  labels, MPJPE on frames with an occluded joint where the data marks occlusion, and the
+  within-window motion (:mod:`meva.evaluation.motion`: the output's and MEVA's VME's motion
+  error beside the ground truth's motion, ``gt_motion``); each test
   set's frame and sequence ``counts``; the protocol card; the model's validation metrics;
 - ``metrics.md``: the same as a Markdown table with the protocol card;
 - ``per_sequence.json``: per test set the per-sequence metrics and the card;
@@ -38,7 +40,9 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from meva.evaluation.filters import RotationFilter
+from meva.evaluation.motion import MotionTally, plan_segments, reproduced_share
 from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
+from meva.evaluation.windows import plan_windows
 from meva.geometry.body import BodyModel, build_body_model
 from meva.geometry.rotations import rot6d_to_rotmat
 from meva.models.meva import MEVA
@@ -106,6 +110,40 @@ def _per_frame(curves: Mapping[str, np.ndarray], frames: int) -> dict[str, np.nd
             for k in _PER_FRAME_CURVES}  # fmt: skip
 
 
+def _motion_tallies(model: MEVA | VIBE) -> dict[str, MotionTally]:
+    """The within-window motion tallies an evaluation keeps: the output's (``""``) and, for
+    MEVA, the VME's (``"vme_"``)."""
+    return {"": MotionTally(), **({"vme_": MotionTally()} if isinstance(model, MEVA) else {})}
+
+
+def _add_motion(
+    tallies: Mapping[str, MotionTally], seq: VideoSequence, protocol: Protocol,
+    joints: Mapping[str, torch.Tensor],
+) -> None:  # fmt: skip
+    """Add one sequence's common-14 ``joints`` (by tally prefix) to the within-window motion,
+    segmented by the protocol's window plan (:mod:`meva.evaluation.motion`)."""
+    if seq.joints3d is None:
+        return
+    plan = plan_windows(seq.num_frames, protocol.window, protocol.overlap, protocol.seam)
+    pelvis = protocol.pelvis if protocol.joint_set == "common14" else "hips_midpoint"
+    valid = np.asarray(seq.valid, dtype=bool) if protocol.use_valid_mask else None
+    for prefix, tally in tallies.items():
+        tally.add(joints[prefix].numpy(), np.asarray(seq.joints3d), plan_segments(plan), valid,
+                  pelvis)  # fmt: skip
+
+
+def _motion_metrics(tallies: Mapping[str, MotionTally]) -> dict[str, float]:
+    """``gt_motion``, ``motion_error``, ``motion_reproduced`` and (MEVA) ``vme_motion_error``,
+    ``vme_motion_reproduced``; empty when no sequence had common-14 labels."""
+    if not tallies[""].frames:
+        return {}
+    out = {"gt_motion": tallies[""].gt_motion}
+    for prefix, tally in tallies.items():
+        out[f"{prefix}motion_error"] = tally.motion_error
+        out[f"{prefix}motion_reproduced"] = reproduced_share(tally.motion_error, tally.gt_motion)
+    return out
+
+
 def evaluate_sequences(
     model: MEVA | VIBE,
     sequences: Sequence[VideoSequence],
@@ -116,7 +154,10 @@ def evaluate_sequences(
 ) -> dict[str, Any]:
     """Run ``model`` (eval mode) over whole ``sequences`` under ``protocol`` (windows, seams,
     post-filter) and score them. Returns ``metrics`` (MPJPE, PA-MPJPE, ACC-ERR, …; ``pve`` when
-    every sequence has SMPL labels; ``mpjpe_occluded`` when the data marks occlusion), the
+    every sequence has SMPL labels; ``mpjpe_occluded`` when the data marks occlusion; the
+    within-window motion of :mod:`meva.evaluation.motion` on common-14 joints, segmented by the
+    protocol's windows: ``gt_motion``, ``motion_error`` and ``motion_reproduced`` of the output
+    and, for MEVA, ``vme_motion_error`` and ``vme_motion_reproduced`` of the VME pose), the
     per-sequence values, ``n_frames`` (evaluated frames), ``n_sequences``, the protocol ``card``
     and ``per_frame``: per sequence its ``accel_error`` (T−2,) and ``mpjpe`` (T,) curves of
     :func:`meva.evaluation.evaluate` (protocol units, NaN where a term or frame was excluded).
@@ -140,6 +181,7 @@ def evaluate_sequences(
     body = model.body
     model.eval()
     evaluated, occluded, coarse_fine, frames = [], {}, {}, {}
+    tallies = _motion_tallies(model)
     from tqdm import tqdm
 
     for seq in tqdm(sequences, desc="evaluate", unit="seq", disable=None if progress else True):
@@ -151,8 +193,11 @@ def evaluate_sequences(
         with torch.no_grad():
             stitched = predict_sequence(model, features, protocol.window, protocol.overlap,
                                         protocol.seam, chunk_size,
-                                        extra=("vme_pose_6d",) if coarse else ())  # fmt: skip
+                                        extra=("vme_pose_6d",) if "vme_" in tallies else (),
+                                        )  # fmt: skip
             out = sequence_outputs(body, stitched, post, with_vertices=with_verts)
+            vme = _coarse_joints(body, stitched, post) if "vme_" in tallies else None
+            _add_motion(tallies, seq, protocol, {"": out["joints3d"], "vme_": vme})
             gt_verts = None
             if with_verts:
                 pose = torch.from_numpy(np.asarray(seq.pose, dtype=np.float32)).reshape(-1, 24, 3)
@@ -160,7 +205,7 @@ def evaluate_sequences(
                 gt_verts = gt_verts.vertices
             if coarse and seq.joints3d is not None:
                 coarse_fine[name] = {"gt_joints": _scored_gt(seq, protocol),
-                                     "vme_joints": _coarse_joints(body, stitched, post).numpy(),
+                                     "vme_joints": vme.numpy(),
                                      "mrr_joints": out["joints3d"].numpy()}  # fmt: skip
         evaluated.append(EvalSequence(
             name=name, pred_joints=out[key], gt_joints=np.asarray(gt),
@@ -177,6 +222,7 @@ def evaluate_sequences(
         errors = errors[~np.isnan(errors)]
         metrics["mpjpe_occluded"] = float(errors.mean()) if errors.size else float("nan")
         metrics["n_occluded_frames"] = int(errors.size)
+    metrics.update(_motion_metrics(tallies))
     summary = {
         "metrics": metrics,
         "per_sequence": {k: dict(v) for k, v in result.per_sequence.items()},
@@ -224,6 +270,18 @@ def _coarse_for(model: MEVA | VIBE) -> bool:
         log.info("MEVA without MRR <model.use_mrr=false>: the output pose is the VME pose, so "
                  "%s has vme_joints equal to mrr_joints", COARSE_FINE_FILE)  # fmt: skip
     return True
+
+
+def _log_motion(test: str, m: Mapping[str, float]) -> None:
+    """Log a test set's within-window motion (MEVA: the VME's and MRR's)."""
+    if "vme_motion_error" in m:
+        log.info("test %s: within-window motion error VME %.1f, MRR %.1f mm of the ground "
+                 "truth's motion %.1f mm (the VME reproduces %.0f %% of it)", test,
+                 m["vme_motion_error"], m["motion_error"], m["gt_motion"],
+                 100 * m["vme_motion_reproduced"])  # fmt: skip
+    elif "motion_error" in m:
+        log.info("test %s: within-window motion error %.1f mm of the ground truth's motion "
+                 "%.1f mm", test, m["motion_error"], m["gt_motion"])  # fmt: skip
 
 
 def run_eval_stage(
@@ -287,6 +345,7 @@ def run_eval_stage(
         m = results[name]["metrics"]
         log.info("test %s: MPJPE %.1f, PA-MPJPE %.1f, ACC-ERR %.2f (%s)", name, m["mpjpe"],
                  m["pa_mpjpe"], m["accel_error"], results[name]["card"])  # fmt: skip
+        _log_motion(name, m)
     counts = {k: {"n_frames": int(v["n_frames"]), "n_sequences": int(v["n_sequences"])}
               for k, v in results.items()}  # fmt: skip
     summary = {
@@ -309,9 +368,13 @@ def run_eval_stage(
 
 
 def format_eval_table(test: Mapping[str, Mapping[str, float]], card: str) -> str:
-    """A Markdown table of the test metrics (one row per test set) with the protocol card."""
+    """A Markdown table of the test metrics (one row per test set) with the protocol card; the
+    within-window motion columns (mm) are the VME's and the output's motion error beside the
+    ground truth's motion (:mod:`meva.evaluation.motion`)."""
     columns = [("mpjpe", "MPJPE"), ("pa_mpjpe", "PA-MPJPE"), ("accel_error", "ACC-ERR"),
-               ("pve", "PVE"), ("mpjpe_occluded", "MPJPE (occluded)")]  # fmt: skip
+               ("pve", "PVE"), ("mpjpe_occluded", "MPJPE (occluded)"),
+               ("vme_motion_error", "VME motion err"), ("motion_error", "motion err"),
+               ("gt_motion", "GT motion")]  # fmt: skip
     shown = [(k, t) for k, t in columns if any(k in m for m in test.values())]
     lines = ["| test set | " + " | ".join(t for _, t in shown) + " |",
              "|---|" + "---|" * len(shown)]  # fmt: skip

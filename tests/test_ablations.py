@@ -35,6 +35,7 @@ EXPECTED: dict[str, set[str]] = {
     "rr_only": VAE_AUGMENT,
     "fr_lr": VAE_AUGMENT,
     "slerp_filter": {"eval.post_filter"},
+    "latent_match": {"model.loss.w_latent"},
 }
 
 

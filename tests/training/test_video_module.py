@@ -82,3 +82,61 @@ def test_optimiser_holds_exactly_the_trainable_parameters(body) -> None:
     assert not disc_ids & {id(p) for g in gen.param_groups for p in g["params"]}
     with pytest.raises(ValueError, match="lr_factor"):
         VideoLitModule(model, VideoLoss(), Protocol(window=W, overlap=0), lr_factor=2.0)
+
+
+def _latent_batch(model, n: int = 4) -> dict[str, torch.Tensor]:
+    """A training batch of ``n`` windows; windows 0 and 2 have SMPL labels in every frame,
+    window 1 in all but one, window 3 none."""
+    g = torch.Generator().manual_seed(5)
+    w_smpl = torch.zeros(n, W)
+    w_smpl[[0, 2]] = 1.0
+    w_smpl[1, 1:] = 1.0
+    return {"features": torch.randn(n, W, D, generator=g),
+            "kp2d": torch.cat([torch.rand(n, W, 14, 2, generator=g), torch.ones(n, W, 14, 1)], -1),
+            "joints3d": torch.randn(n, W, 14, 3, generator=g) * 0.2,
+            "pose": torch.randn(n, W, 72, generator=g) * 0.3,
+            "betas": torch.zeros(n, W, 10), "w_smpl": w_smpl, "w_3d": torch.ones(n, W)}  # fmt: skip
+
+
+def test_latent_matching_pulls_e_motion_to_the_frozen_encoders_mu(body) -> None:
+    """w_latent adds w · mean (z − μ)² over the fully labelled windows; only E_motion (and the
+    STE under it) gets its gradient, never the VAE."""
+    from meva.geometry.rotations import aa_to_rot6d
+
+    model = _meva(body).train()
+    batch = _latent_batch(model)
+    protocol = Protocol(window=W, overlap=0, seam="none")
+    plain = VideoLitModule(model, VideoLoss(), protocol)
+    matched = VideoLitModule(model, VideoLoss(), protocol, w_latent=2.0)
+    torch.manual_seed(1)
+    base, _ = plain._generator_loss(batch)
+    torch.manual_seed(1)  # the same dropout draws
+    total, terms = matched._generator_loss(batch)
+    with torch.no_grad():
+        rot6d = aa_to_rot6d(batch["pose"][[0, 2]].reshape(2, W, 24, 3)).reshape(2, W, 144)
+        mu = model.vae.encode(rot6d)[0]
+        step = model.ste(batch["features"][[0, 2]])
+        z = model.motion_code(step)
+    expected = (z - mu).pow(2).mean()
+    assert terms["latent"].item() == pytest.approx(expected.item(), rel=1e-5)
+    assert (total - base).item() == pytest.approx(2.0 * expected.item(), rel=1e-4)
+    model.zero_grad()
+    matched._latent_term(model(batch["features"]), batch).backward()
+    assert model.motion_encoder.linear.weight.grad.abs().sum() > 0
+    assert all(p.grad is None for p in model.vae.parameters())
+    assert all(p.grad is None or not p.grad.any() for p in model.regressor.parameters())
+    # No labelled window: the term is 0 and keeps the graph.
+    batch["w_smpl"].zero_()
+    _, terms = matched._generator_loss(batch)
+    assert terms["latent"].item() == 0.0
+
+
+def test_latent_matching_needs_a_pretrained_vae(body) -> None:
+    model = _meva(body)
+    protocol = Protocol(window=W, overlap=0, seam="none")
+    with pytest.raises(ValueError, match=r"w_latent: expected a weight ≥ 0"):
+        VideoLitModule(model, VideoLoss(), protocol, w_latent=-1.0)
+    model.pretrained_vae = False
+    with pytest.raises(ValueError, match="trains its VAE from scratch"):
+        VideoLitModule(model, VideoLoss(), protocol, w_latent=1.0)
+    VideoLitModule(model, VideoLoss(), protocol, w_latent=0.0)  # off: anything goes

@@ -13,6 +13,11 @@ Every term is computed on a batch of windows (N, T) and returns a scalar:
   identity on rotations, so the matrices are compared directly.)
 - **shape** (``w_shape`` = 0.06): squared error on the 10 betas of the ``w_smpl`` frames.
 
+Optional, not in the paper (``latent_match_loss``, weight ``model.loss.w_latent``, off unless
+set; issue #20): MEVA's E_motion code z against the frozen VAE encoder's μ of the same
+ground-truth window, mean squared difference over the latent dimensions, averaged over the
+windows whose every frame has SMPL labels (``w_smpl`` > 0); 0 when a batch has none.
+
 A sample contributes only the terms its labels allow: the 3D, pose and shape terms average over
 the frames with a positive weight (each frame's error scaled by its weight, so 0/1 weights give
 exactly the original's boolean selection) and are 0 when a batch has none. Padding frames carry
@@ -25,9 +30,9 @@ from collections.abc import Mapping
 
 import torch
 
-from meva.geometry.rotations import aa_to_rotmat
+from meva.geometry.rotations import aa_to_rot6d, aa_to_rotmat
 
-__all__ = ["LOSS_TERMS", "VideoLoss"]
+__all__ = ["LOSS_TERMS", "VideoLoss", "labelled_windows", "latent_match_loss"]
 
 LOSS_TERMS = ("kp2d", "kp3d", "pose", "shape")
 _HIPS = (2, 3)
@@ -115,3 +120,26 @@ class VideoLoss(torch.nn.Module):
         terms = self.terms(pred, batch)
         total = sum(self.weights[k] * v for k, v in terms.items())
         return total, {k: v.detach() for k, v in terms.items()}
+
+
+def labelled_windows(batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    """The windows of ``batch`` whose every frame has SMPL labels: their mask (N,) bool and their
+    ground-truth pose as 6D (n, T, 144) (column layout, ``meva.geometry.rotations``)."""
+    w_smpl = _require(batch, "w_smpl", "batch")
+    pose = _require(batch, "pose", "batch")
+    mask = (w_smpl > 0).all(dim=1)
+    chosen = pose[mask]
+    joints = chosen.shape[-1] // 3
+    return mask, aa_to_rot6d(chosen.reshape(*chosen.shape[:2], joints, 3)).flatten(2)
+
+
+def latent_match_loss(z: torch.Tensor, mu: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean over the windows of ``mask`` (N,) of the mean squared difference between E_motion's
+    codes ``z`` (N, L) and the VAE's μ (n, L) of those windows (n = mask.sum()); 0 when n = 0
+    (keeping the graph)."""
+    if mu.shape[0] != int(mask.sum()) or (mu.shape[0] and mu.shape[1:] != z.shape[1:]):
+        raise ValueError(f"latent_match_loss: μ {tuple(mu.shape)} must have one row per masked "
+                         f"window of z {tuple(z.shape)} ({int(mask.sum())})")  # fmt: skip
+    if mu.shape[0] == 0:
+        return z.sum() * 0.0
+    return (z[mask] - mu.to(z.dtype)).pow(2).mean()

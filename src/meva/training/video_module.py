@@ -12,6 +12,10 @@ prediction, which validation and the ``eval`` stage share.
 - validation runs every validation sequence whole through :func:`predict_sequence` (all windows
   batched, the configured protocol's windows and seams, no post-filter) and scores it with
   :func:`meva.evaluation.evaluate`; logs ``val/{mpjpe,pa_mpjpe,accel_error,...}``;
+- with ``w_latent`` > 0 (MEVA on a pretrained VAE only; not in the paper, issue #20) the loss
+  adds ``w_latent ·`` :func:`~meva.training.video_losses.latent_match_loss`: E_motion's code
+  against the frozen VAE encoder's μ of the ground-truth window, on the windows with SMPL labels
+  in every frame (logged ``train/latent``);
 - with a motion discriminator (VIBE's, optional) training switches to manual optimisation: one
   generator step on the losses plus ``w_motion_disc · E[(D(fake) − 1)²]``, then one
   discriminator step on ``w_motion_disc · (E[(D(real) − 1)²] + E[D(fake)²])`` with its own Adam;
@@ -42,7 +46,7 @@ from meva.evaluation.windows import run_windowed
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
 from meva.training.optim import adam_optimizer
-from meva.training.video_losses import VideoLoss
+from meva.training.video_losses import VideoLoss, labelled_windows, latent_match_loss
 from meva.video.dataset import VideoSequence
 
 __all__ = [
@@ -145,6 +149,20 @@ class SequenceDataset(Dataset):
         }
 
 
+def _check_latent_weight(model: nn.Module, w_latent: float) -> None:
+    """``model.loss.w_latent`` must be ≥ 0, and > 0 only for MEVA on a pretrained (frozen) VAE:
+    the target is that VAE's encoder μ."""
+    if isinstance(w_latent, bool) or not isinstance(w_latent, int | float) or not w_latent >= 0:
+        raise ValueError(f"model.loss.w_latent: expected a weight ≥ 0, got {w_latent!r}")
+    if w_latent > 0 and not getattr(model, "pretrained_vae", False):
+        raise ValueError(
+            f"model.loss.w_latent={w_latent}: the latent-matching loss pulls E_motion's code to "
+            f"the frozen pretrained VAE's μ; {type(model).__name__} "
+            f"{'has no VAE' if not hasattr(model, 'vae') else 'trains its VAE from scratch'} "
+            "(use it with model=meva and model.pretrained_vae=true, or set w_latent to 0)"
+        )
+
+
 def _lsgan_real(scores: torch.Tensor) -> torch.Tensor:
     return (scores - 1.0).pow(2).mean()
 
@@ -160,7 +178,8 @@ class VideoLitModule(lightning.LightningModule):
     ``discriminator`` attribute enables adversarial training), ``loss``, the optimiser and
     schedule settings, ``protocol`` (validation windows/seams; its post-filter is not applied),
     ``eval_chunk_size`` (windows per validation batch), ``w_motion_disc`` and the
-    discriminator's ``disc_lr`` / ``disc_weight_decay``.
+    discriminator's ``disc_lr`` / ``disc_weight_decay``, ``w_latent`` (the latent-matching
+    term's weight; 0 = off, the paper).
     """
 
     def __init__(
@@ -178,8 +197,11 @@ class VideoLitModule(lightning.LightningModule):
         w_motion_disc: float = 0.5,
         disc_lr: float = 1e-4,
         disc_weight_decay: float = 1e-4,
+        w_latent: float = 0.0,
     ) -> None:
         super().__init__()
+        _check_latent_weight(model, w_latent)
+        self.w_latent = float(w_latent)
         if not lr > 0 or weight_decay < 0 or lr_patience < 0 or not 0 < lr_factor < 1:
             raise ValueError(
                 "model.training: expected lr > 0, weight_decay ≥ 0, lr_patience ≥ 0 and "
@@ -243,6 +265,10 @@ class VideoLitModule(lightning.LightningModule):
         pred = self.model(batch["features"], with_smpl24=False)
         total, terms = self.loss(pred, batch)
         terms = dict(terms)
+        if self.w_latent > 0:
+            latent = self._latent_term(pred, batch)
+            total = total + self.w_latent * latent
+            terms["latent"] = latent.detach()
         if self.discriminator is not None:
             fake = pred["pose_aa"][:, :, 1:].flatten(2)
             adv = _lsgan_real(self.discriminator(fake))
@@ -250,6 +276,16 @@ class VideoLitModule(lightning.LightningModule):
             terms["adv_gen"] = adv.detach()
             terms["_fake"] = fake.detach()
         return total, terms
+
+    def _latent_term(
+        self, pred: Mapping[str, torch.Tensor], batch: Mapping[str, torch.Tensor]
+    ) -> torch.Tensor:
+        """The latent-matching term: ``motion_z`` against the frozen VAE's μ of the labelled
+        ground-truth windows (no gradient reaches the VAE)."""
+        mask, rot6d = labelled_windows(batch)
+        with torch.no_grad():
+            mu = self.model.vae.encode(rot6d)[0] if len(rot6d) else rot6d.new_zeros(0)
+        return latent_match_loss(pred["motion_z"], mu, mask)
 
     def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor | None:
         video = batch.get("video", batch)

@@ -163,7 +163,9 @@ def motion_table(body: BodyModel, c: dict[str, torch.Tensor], w: dict[str, torch
                          ("E_motion z_E (the VME)", _joints(body, c["vme"], w["betas"])),
                          ("ground truth through the body", gt_body)):  # fmt: skip
         err, gtm = _motion(joints, gt)
-        lines.append(f"| {name} | {err:.1f} | {gtm:.1f} | {100 * reproduced_share(err, gtm):.0f} % |")
+        lines.append(
+            f"| {name} | {err:.1f} | {gtm:.1f} | {100 * reproduced_share(err, gtm):.0f} % |"
+        )
     return "\n".join(lines)
 
 
@@ -239,8 +241,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(code_table(c, train_codes["mu"], sigma) + "\n")
         print(motion_table(body, c, w) + "\n")
         print(latent_table(body, model, c, w, train_codes["mu"]))
-    print(f"\n(training-window μ's: {len(keep)}; train-split E_motion codes: mean ‖z_E − μ‖ / "
-          f"‖μ − μ̄‖ = {float(((train_codes['z'] - train_codes['mu']).norm(dim=1) / (train_codes['mu'] - train_codes['mu'].mean(0)).norm(dim=1)).mean()):.3f})")  # fmt: skip
+    tz, tmu = train_codes["z"], train_codes["mu"]
+    rel = float(((tz - tmu).norm(dim=1) / (tmu - tmu.mean(0)).norm(dim=1)).mean())
+    print(f"\n(training-window μ's: {len(keep)}; on them E_motion's ‖z_E − μ‖ / ‖μ − μ̄‖ = "
+          f"{rel:.3f})")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -92,6 +92,7 @@ def test_table4_notes_the_within_window_motion_of_every_row(composer, tmp_path) 
             motion = {"vme_motion_error": 40.0 + seed, "motion_error": 30.0 - seed,
                       "gt_motion": 38.0}  # fmt: skip
             metrics["test"]["wild"].update(motion)
+            metrics["recipe"] = "paper losses (no latent matching)"
         make_done(plan_of(composer, "eval", OVERRIDES[row], seed, row), metrics, _per_sequence)
     summary = generate(_settings(tmp_path, seeds=(0, 1)))
     assert summary.ok
@@ -102,6 +103,8 @@ def test_table4_notes_the_within_window_motion_of_every_row(composer, tmp_path) 
     assert "- MEVA-without using pretrained VAE, 3DPW (wild): VME motion err missing" in notes
     assert "VME motion err" not in md.split("## Notes")[0].split("\n\n")[2]  # not a column
     assert all(r["metric"] in ("mpjpe", "pa_mpjpe", "accel_error") for r in _csv(tmp_path))
+    # The card says which training recipe ran.
+    assert "600 frames, 2 sequences | recipe: paper losses (no latent matching)` (rows:" in md
 
 
 def test_every_number_traces_to_a_key_listed_in_the_table(composer, tmp_path) -> None:

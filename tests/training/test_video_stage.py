@@ -243,6 +243,12 @@ def test_within_window_motion_is_scored_on_the_protocols_windows(root, trained, 
         assert metrics["gt_motion"] == pytest.approx(tallies["mrr"].gt_motion, rel=1e-6)
         assert metrics["gt_motion"] > 1.0
     assert "VME motion err" in (out / "metrics.md").read_text()
+    # The artifact says which training recipe ran (the paper's here).
+    assert summary["recipe"] == "paper losses (no latent matching)"
+    assert "Training recipe: paper losses" in (out / "metrics.md").read_text()
+    latent = {"loss": {"w_latent": 10.0}}
+    assert eval_stage.training_recipe(latent) == ("paper losses + latent matching "
+                                                  "w_latent=10 (not in the paper)")  # fmt: skip
 
     body = build_body_model(**OmegaConf.to_container(cfg.body))
     model, _ = load_video_model(trained[0] / "model.pt", body)

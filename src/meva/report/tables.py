@@ -267,7 +267,8 @@ def _cards(result: RunResult, sources: set[str]) -> list[str]:
     """The protocol card(s) of a done run, for the test sets / splits the table shows.
 
     eval: each test set's card with its frame and sequence counts (``metrics.json``'s
-    ``counts``, or ``per_sequence.json`` for older artifacts: :attr:`RunResult.test_cards`), else
+    ``counts``, or ``per_sequence.json`` for older artifacts: :attr:`RunResult.test_cards`) and
+    the training recipe where ``metrics.json`` names it (``recipe``), else
     the protocol line of ``metrics.json``; vae: its protocol mapping as one line, with each
     split's frames.
     """
@@ -275,8 +276,10 @@ def _cards(result: RunResult, sources: set[str]) -> list[str]:
     if protocol is None:
         return []
     shown = {k: v for k, v in result.test_cards.items() if k in sources}
+    recipe = result.metrics.get("recipe")  # eval artifacts since issue #20
     if shown:
-        return [f"{name}: {card}" for name, card in sorted(shown.items())]
+        tail = f" | recipe: {recipe}" if isinstance(recipe, str) else ""
+        return [f"{name}: {card}{tail}" for name, card in sorted(shown.items())]
     if isinstance(protocol, str):
         return [protocol]
     if not isinstance(protocol, dict):

@@ -58,6 +58,7 @@ __all__ = [
     "evaluate_sequences",
     "format_eval_table",
     "run_eval_stage",
+    "training_recipe",
 ]
 
 log = logging.getLogger(__name__)
@@ -272,6 +273,15 @@ def _coarse_for(model: MEVA | VIBE) -> bool:
     return True
 
 
+def training_recipe(model_cfg: Mapping[str, Any]) -> str:
+    """Which training recipe a video model's resolved ``model`` config ran, in words: the
+    paper's losses, or with the latent-matching term (not in the paper, issue #20)."""
+    w_latent = float(model_cfg.get("loss", {}).get("w_latent", 0.0))
+    if w_latent > 0:
+        return f"paper losses + latent matching w_latent={w_latent:g} (not in the paper)"
+    return "paper losses (no latent matching)"
+
+
 def _log_motion(test: str, m: Mapping[str, float]) -> None:
     """Log a test set's within-window motion (MEVA: the VME's and MRR's)."""
     if "vme_motion_error" in m:
@@ -292,7 +302,8 @@ def run_eval_stage(
 
     - ``metrics.json`` (returned): ``test`` (per test set its metrics), ``counts`` (per test set
       ``n_frames``, the evaluated frames, and ``n_sequences``), ``protocol`` (the card),
-      ``val``, ``model``, ``selected``, ``optimized_metric`` (the validation PA-MPJPE);
+      ``val``, ``model``, ``recipe`` (:func:`training_recipe`), ``selected``,
+      ``optimized_metric`` (the validation PA-MPJPE);
     - ``metrics.md`` (a table with the card) and ``per_sequence.json`` (per test set the
       per-sequence metrics and the card with the counts);
     - ``per_frame.npz``: for every test set and sequence ``<test set>/<dataset>/<sequence>/
@@ -350,6 +361,7 @@ def run_eval_stage(
               for k, v in results.items()}  # fmt: skip
     summary = {
         "model": meta["model"]["name"],
+        "recipe": training_recipe(meta["model"]),
         "selected": meta["selected"],
         "protocol": protocol.card(),
         "test": {k: v["metrics"] for k, v in results.items()},
@@ -362,7 +374,8 @@ def run_eval_stage(
     _write_text(out_dir / "per_sequence.json", json.dumps(
         {k: {"per_sequence": v["per_sequence"], "card": v["card"], "pve": v["pve"]}
          for k, v in results.items()}, indent=1))  # fmt: skip
-    _write_text(out_dir / "metrics.md", format_eval_table(summary["test"], protocol.card()))
+    _write_text(out_dir / "metrics.md", format_eval_table(summary["test"], protocol.card())
+                + f"\nTraining recipe: {summary['recipe']}\n")  # fmt: skip
     _write_text(out_dir / "metrics.json", json.dumps(summary, indent=2))
     return summary
 

@@ -36,6 +36,7 @@ EXPECTED: dict[str, set[str]] = {
     "fr_lr": VAE_AUGMENT,
     "slerp_filter": {"eval.post_filter"},
     "latent_match": {"model.loss.w_latent"},
+    "vme_motion": {"model.loss.w_vme_motion"},
 }
 
 

@@ -22,6 +22,9 @@ common-14, pelvis-aligned. Everything runs on the CPU in a minute.
 
     PYTHONPATH=src python tests/benchmarks/diagnose_vme.py runs/video/<key>/model.pt \
         [--split val] [--train-codes 400] [hydra overrides of the run ...]
+    # a running stage: its checkpoint, rebuilt from the run's overrides
+    PYTHONPATH=src python tests/benchmarks/diagnose_vme.py \
+        runs/video/<key>/checkpoints/last.ckpt +ablation=latent_match
 
 Prints Markdown tables (docs/models.md quotes them). Not collected by pytest.
 """
@@ -46,7 +49,8 @@ from meva.evaluation.motion import MotionTally, reproduced_share  # noqa: E402
 from meva.geometry.body import BodyModel, build_body_model  # noqa: E402
 from meva.geometry.rotations import aa_to_rot6d, rot6d_to_rotmat  # noqa: E402
 from meva.models.meva import MEVA  # noqa: E402
-from meva.training.video_model import load_video_model  # noqa: E402
+from meva.models.vae import MotionVAE  # noqa: E402
+from meva.training.video_model import build_video_model, load_video_model  # noqa: E402
 from meva.video.dataset import VideoSequence, video_split  # noqa: E402
 
 log = logging.getLogger("diagnose_vme")
@@ -150,18 +154,38 @@ def code_table(c: dict[str, torch.Tensor], train_mu: torch.Tensor, sigma: torch.
     return "\n".join(lines)
 
 
-def motion_table(body: BodyModel, c: dict[str, torch.Tensor], w: dict[str, torch.Tensor]) -> str:
-    """Markdown: within-window motion of decode(μ), the VME and a static pose (section 2)."""
+@torch.no_grad()
+def motion_table(
+    body: BodyModel, model: MEVA, c: dict[str, torch.Tensor], w: dict[str, torch.Tensor],
+    train_mu: torch.Tensor, seed: int = 0,
+) -> str:  # fmt: skip
+    """Markdown: within-window motion of decode(μ), of μ shrunk to the centre or perturbed (how
+    exact a code must be), of the VME and of a static pose (section 2)."""
     gt = w["joints"].numpy()
     gt_body = _joints(body, w["rot6d"], w["betas"])  # the body's joints of the label pose
     static = np.repeat(gt_body.mean(axis=1, keepdims=True), gt_body.shape[1], axis=1)
+    W = w["rot6d"].shape[1]
+    mu, centre, spread = c["mu"], train_mu.mean(0), train_mu.std(0)
+    gen = torch.Generator().manual_seed(seed)
+    noise = torch.randn(mu.shape, generator=gen) * spread  # μ's own per-dimension spread
+
+    def decoded(z: torch.Tensor) -> np.ndarray:
+        return _joints(body, model.decode_motion(z.float(), W), w["betas"])
+
+    inputs = [
+        ("static pose", static),
+        ("VAE μ of the ground-truth window", _joints(body, c["dec_mu"], w["betas"])),
+        ("μ̄ + 0.5·(μ − μ̄) (μ halfway to the centre)", decoded(centre + 0.5 * (mu - centre))),
+    ]
+    inputs += [
+        (f"μ + {r:g}·ε, ε ~ N(0, diag spread²) of training μ", decoded(mu + r * noise))
+        for r in (0.1, 0.25, 0.5)
+    ]
+    inputs += [("E_motion z_E (the VME)", _joints(body, c["vme"], w["betas"])),
+               ("ground truth through the body", gt_body)]  # fmt: skip
     lines = ["| decoder input | motion error (mm) | GT motion (mm) | reproduced |",
              "|---|---|---|---|"]  # fmt: skip
-    for name, joints in (("static pose", static),
-                         ("VAE μ of the ground-truth window", _joints(body, c["dec_mu"],
-                                                                       w["betas"])),
-                         ("E_motion z_E (the VME)", _joints(body, c["vme"], w["betas"])),
-                         ("ground truth through the body", gt_body)):  # fmt: skip
+    for name, joints in inputs:
         err, gtm = _motion(joints, gt)
         lines.append(
             f"| {name} | {err:.1f} | {gtm:.1f} | {100 * reproduced_share(err, gtm):.0f} % |"
@@ -208,6 +232,20 @@ def latent_table(
     return "\n".join(lines)
 
 
+def _load(path: Path, cfg, body: BodyModel) -> MEVA:
+    """A video artifact's ``model.pt``, or a training checkpoint (``*.ckpt``, e.g. a running
+    stage's ``checkpoints/last.ckpt``) rebuilt from the run's config (give its overrides)."""
+    if path.suffix != ".ckpt":
+        return load_video_model(path, body)[0]
+    model_cfg = OmegaConf.to_container(cfg.model, resolve=True)
+    vae = MotionVAE(**OmegaConf.to_container(cfg.vae.model, resolve=True))
+    model = build_video_model(model_cfg, int(cfg.video.feature_dim), body, vae)
+    state = torch.load(path, map_location="cpu", weights_only=True)["state_dict"]
+    model.load_state_dict({k.removeprefix("model."): v for k, v in state.items()
+                           if k.startswith("model.")})  # fmt: skip
+    return model
+
+
 def _cfg(overrides: Sequence[str]):
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
         return compose("config", overrides=list(overrides))
@@ -215,7 +253,8 @@ def _cfg(overrides: Sequence[str]):
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("model", type=Path, help="a video artifact's model.pt (MEVA)")
+    parser.add_argument("model", type=Path,
+                        help="a video artifact's model.pt (MEVA), or a *.ckpt")  # fmt: skip
     parser.add_argument("--split", default="val", help="the split whose windows are measured")
     parser.add_argument("--train-codes", type=int, default=400,
                         help="training windows whose μ define the manifold")  # fmt: skip
@@ -225,7 +264,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     torch.manual_seed(0)
     cfg = _cfg(args.overrides)
     body = build_body_model(**OmegaConf.to_container(cfg.body, resolve=True))
-    model, _ = load_video_model(args.model, body)
+    model = _load(args.model, cfg, body)
     if not isinstance(model, MEVA):
         raise SystemExit(f"{args.model}: not a MEVA model")
     W = model.seqlen
@@ -239,7 +278,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         sigma = train_codes["sigma"].double().mean(0)
         print(f"\n## {args.split} / {name}: {len(w['rot6d'])} windows of {W} frames\n")
         print(code_table(c, train_codes["mu"], sigma) + "\n")
-        print(motion_table(body, c, w) + "\n")
+        print(motion_table(body, model, c, w, train_codes["mu"]) + "\n")
         print(latent_table(body, model, c, w, train_codes["mu"]))
     tz, tmu = train_codes["z"], train_codes["mu"]
     rel = float(((tz - tmu).norm(dim=1) / (tmu - tmu.mean(0)).norm(dim=1)).mean())

@@ -140,3 +140,34 @@ def test_latent_matching_needs_a_pretrained_vae(body) -> None:
     with pytest.raises(ValueError, match="trains its VAE from scratch"):
         VideoLitModule(model, VideoLoss(), protocol, w_latent=1.0)
     VideoLitModule(model, VideoLoss(), protocol, w_latent=0.0)  # off: anything goes
+
+
+def test_vme_motion_term_is_the_within_window_motion_error_of_the_vme(body) -> None:
+    """w_vme_motion adds w · mean ‖(p − p̄) − (g − ḡ)‖² of the VME joints on fully 3D-labelled
+    windows: 0 for a VME whose motion is the ground truth's up to a constant pose offset."""
+    from meva.training.video_losses import window_motion_loss
+
+    model = _meva(body).train()
+    batch = _latent_batch(model)
+    batch["w_3d"][3, 4] = 0.0  # window 3 loses one 3D frame: not scored
+    protocol = Protocol(window=W, overlap=0, seam="none")
+    module = VideoLitModule(model, VideoLoss(), protocol, w_vme_motion=3.0)
+    pred = model(batch["features"], with_smpl24=False)
+    term = module._vme_motion_term(pred, batch)
+    vme = body.common14(rot6d_to_rotmat(pred["vme_pose_6d"].reshape(4, W, 24, 6)), pred["shape"])
+    p = vme[:3] - vme[:3, :, 2:4].mean(-2, keepdim=True)
+    g = batch["joints3d"][:3] - batch["joints3d"][:3, :, 2:4].mean(-2, keepdim=True)
+    expected = ((p - p.mean(1, keepdim=True)) - (g - g.mean(1, keepdim=True))).pow(2).mean()
+    assert term.item() == pytest.approx(expected.item(), rel=1e-5)
+    shifted = g + torch.tensor([0.1, -0.2, 0.05])  # a pose offset: no motion error
+    w = torch.ones(3, W)
+    assert window_motion_loss(shifted, g, w).item() == pytest.approx(0.0, abs=1e-12)
+    torch.manual_seed(2)
+    _, terms = module._generator_loss(batch)
+    assert "vme_motion" in terms and terms["vme_motion"] > 0
+    model.zero_grad()
+    term.backward()
+    assert model.motion_encoder.linear.weight.grad.abs().sum() > 0  # it trains E_motion
+    assert all(p.grad is None or not p.grad.any() for p in model.regressor.parameters())
+    with pytest.raises(ValueError, match="w_vme_motion: expected a weight"):
+        VideoLitModule(model, VideoLoss(), protocol, w_vme_motion=-1)

@@ -18,6 +18,12 @@ set; issue #20): MEVA's E_motion code z against the frozen VAE encoder's μ of t
 ground-truth window, mean squared difference over the latent dimensions, averaged over the
 windows whose every frame has SMPL labels (``w_smpl`` > 0); 0 when a batch has none.
 
+Optional, not in the paper (``window_motion_loss``, weight ``model.loss.w_vme_motion``, off
+unless set; issue #20): MEVA's coarse VME joints about their own window mean against the ground
+truth's joints about theirs (both pelvis-centred), squared error averaged over the elements of
+the windows whose every frame has ``w_3d`` > 0: the training counterpart of the evaluation's
+within-window motion error (``meva.evaluation.motion``).
+
 A sample contributes only the terms its labels allow: the 3D, pose and shape terms average over
 the frames with a positive weight (each frame's error scaled by its weight, so 0/1 weights give
 exactly the original's boolean selection) and are 0 when a batch has none. Padding frames carry
@@ -32,7 +38,8 @@ import torch
 
 from meva.geometry.rotations import aa_to_rot6d, aa_to_rotmat
 
-__all__ = ["LOSS_TERMS", "VideoLoss", "labelled_windows", "latent_match_loss"]
+__all__ = ["LOSS_TERMS", "VideoLoss", "labelled_windows", "latent_match_loss",
+           "window_motion_loss"]  # fmt: skip
 
 LOSS_TERMS = ("kp2d", "kp3d", "pose", "shape")
 _HIPS = (2, 3)
@@ -143,3 +150,21 @@ def latent_match_loss(z: torch.Tensor, mu: torch.Tensor, mask: torch.Tensor) -> 
     if mu.shape[0] == 0:
         return z.sum() * 0.0
     return (z[mask] - mu.to(z.dtype)).pow(2).mean()
+
+
+def window_motion_loss(
+    pred_joints: torch.Tensor, gt_joints: torch.Tensor, w_3d: torch.Tensor
+) -> torch.Tensor:
+    """Squared error of the pelvis-centred joints (N, T, 14, 3) about their window mean against
+    the ground truth's about theirs, averaged over the elements of the windows whose every frame
+    has ``w_3d`` (N, T) > 0; 0 when none (keeping the graph)."""
+    if pred_joints.shape != gt_joints.shape or pred_joints.shape[:2] != w_3d.shape:
+        shapes = (tuple(pred_joints.shape), tuple(gt_joints.shape), tuple(w_3d.shape))
+        raise ValueError(f"window_motion_loss: joints {shapes[0]} and {shapes[1]}, w_3d "
+                         f"{shapes[2]} disagree")  # fmt: skip
+    mask = (w_3d > 0).all(dim=1)
+    if not mask.any():
+        return pred_joints.sum() * 0.0
+    p = _pelvis_centred(pred_joints[mask])
+    g = _pelvis_centred(gt_joints[mask].to(p.dtype))
+    return ((p - p.mean(dim=1, keepdim=True)) - (g - g.mean(dim=1, keepdim=True))).pow(2).mean()

@@ -143,7 +143,8 @@ def check_model_config(model_cfg: Mapping[str, Any]) -> None:
         _check_block("discriminator", disc, MotionDiscriminator, set())
     for block, cls, filled in blocks:
         _check_block(block, model_cfg[block], cls, filled)
-    loss = {k: v for k, v in model_cfg["loss"].items() if k not in ("w_motion_disc", "w_latent")}
+    extra = ("w_motion_disc", "w_latent", "w_vme_motion")  # read by the training module
+    loss = {k: v for k, v in model_cfg["loss"].items() if k not in extra}
     _check_block("loss", loss, VideoLoss, set())
     training = set(model_cfg["training"])
     if training - TRAINING_KEYS:

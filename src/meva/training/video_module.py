@@ -16,6 +16,10 @@ prediction, which validation and the ``eval`` stage share.
   adds ``w_latent ·`` :func:`~meva.training.video_losses.latent_match_loss`: E_motion's code
   against the frozen VAE encoder's μ of the ground-truth window, on the windows with SMPL labels
   in every frame (logged ``train/latent``);
+- with ``w_vme_motion`` > 0 (MEVA only; not in the paper, issue #20) the loss adds
+  ``w_vme_motion ·`` :func:`~meva.training.video_losses.window_motion_loss` of the coarse VME
+  joints (the VME pose with the regressed shape, detached) on the windows with 3D labels in
+  every frame (logged ``train/vme_motion``);
 - with a motion discriminator (VIBE's, optional) training switches to manual optimisation: one
   generator step on the losses plus ``w_motion_disc · E[(D(fake) − 1)²]``, then one
   discriminator step on ``w_motion_disc · (E[(D(real) − 1)²] + E[D(fake)²])`` with its own Adam;
@@ -46,7 +50,12 @@ from meva.evaluation.windows import run_windowed
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
 from meva.training.optim import adam_optimizer
-from meva.training.video_losses import VideoLoss, labelled_windows, latent_match_loss
+from meva.training.video_losses import (
+    VideoLoss,
+    labelled_windows,
+    latent_match_loss,
+    window_motion_loss,
+)
 from meva.video.dataset import VideoSequence
 
 __all__ = [
@@ -163,6 +172,18 @@ def _check_latent_weight(model: nn.Module, w_latent: float) -> None:
         )
 
 
+def _check_vme_motion_weight(model: nn.Module, w_vme_motion: float) -> None:
+    """``model.loss.w_vme_motion`` must be ≥ 0, and > 0 only for a model with a VME (MEVA)."""
+    if (isinstance(w_vme_motion, bool) or not isinstance(w_vme_motion, int | float)
+            or not w_vme_motion >= 0):  # fmt: skip
+        raise ValueError(f"model.loss.w_vme_motion: expected a weight ≥ 0, got {w_vme_motion!r}")
+    if w_vme_motion > 0 and not hasattr(model, "vae"):
+        raise ValueError(
+            f"model.loss.w_vme_motion={w_vme_motion}: {type(model).__name__} has no coarse VME "
+            "motion to supervise (use it with model=meva, or set it to 0)"
+        )
+
+
 def _lsgan_real(scores: torch.Tensor) -> torch.Tensor:
     return (scores - 1.0).pow(2).mean()
 
@@ -178,8 +199,8 @@ class VideoLitModule(lightning.LightningModule):
     ``discriminator`` attribute enables adversarial training), ``loss``, the optimiser and
     schedule settings, ``protocol`` (validation windows/seams; its post-filter is not applied),
     ``eval_chunk_size`` (windows per validation batch), ``w_motion_disc`` and the
-    discriminator's ``disc_lr`` / ``disc_weight_decay``, ``w_latent`` (the latent-matching
-    term's weight; 0 = off, the paper).
+    discriminator's ``disc_lr`` / ``disc_weight_decay``, ``w_latent`` and ``w_vme_motion``
+    (the latent-matching and VME-motion terms' weights; 0 = off, the paper).
     """
 
     def __init__(
@@ -198,10 +219,13 @@ class VideoLitModule(lightning.LightningModule):
         disc_lr: float = 1e-4,
         disc_weight_decay: float = 1e-4,
         w_latent: float = 0.0,
+        w_vme_motion: float = 0.0,
     ) -> None:
         super().__init__()
         _check_latent_weight(model, w_latent)
+        _check_vme_motion_weight(model, w_vme_motion)
         self.w_latent = float(w_latent)
+        self.w_vme_motion = float(w_vme_motion)
         if not lr > 0 or weight_decay < 0 or lr_patience < 0 or not 0 < lr_factor < 1:
             raise ValueError(
                 "model.training: expected lr > 0, weight_decay ≥ 0, lr_patience ≥ 0 and "
@@ -269,6 +293,10 @@ class VideoLitModule(lightning.LightningModule):
             latent = self._latent_term(pred, batch)
             total = total + self.w_latent * latent
             terms["latent"] = latent.detach()
+        if self.w_vme_motion > 0:
+            motion = self._vme_motion_term(pred, batch)
+            total = total + self.w_vme_motion * motion
+            terms["vme_motion"] = motion.detach()
         if self.discriminator is not None:
             fake = pred["pose_aa"][:, :, 1:].flatten(2)
             adv = _lsgan_real(self.discriminator(fake))
@@ -286,6 +314,16 @@ class VideoLitModule(lightning.LightningModule):
         with torch.no_grad():
             mu = self.model.vae.encode(rot6d)[0] if len(rot6d) else rot6d.new_zeros(0)
         return latent_match_loss(pred["motion_z"], mu, mask)
+
+    def _vme_motion_term(
+        self, pred: Mapping[str, torch.Tensor], batch: Mapping[str, torch.Tensor]
+    ) -> torch.Tensor:
+        """The VME-motion term: the coarse VME pose posed with the (detached) regressed shape,
+        its within-window motion against the ground truth's."""
+        vme = pred["vme_pose_6d"]
+        rotmat = rot6d_to_rotmat(vme.reshape(*vme.shape[:2], -1, 6))
+        joints = self.model.body.common14(rotmat, pred["shape"].detach())
+        return window_motion_loss(joints, batch["joints3d"], batch["w_3d"])
 
     def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor | None:
         video = batch.get("video", batch)

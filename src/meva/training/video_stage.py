@@ -389,6 +389,7 @@ def run_video_stage(
     loss_cfg = dict(model_cfg["loss"])
     w_motion_disc = float(loss_cfg.pop("w_motion_disc", 0.5))
     w_latent = loss_cfg.pop("w_latent", 0.0)  # not in the paper: absent = off (issue #20)
+    w_vme_motion = loss_cfg.pop("w_vme_motion", 0.0)  # likewise
     module = VideoLitModule(
         model=model, loss=VideoLoss(**loss_cfg), protocol=validation_protocol(seqlen),
         lr=training["lr"], weight_decay=training["weight_decay"],
@@ -397,6 +398,7 @@ def run_video_stage(
         val_every_n_epochs=training["val_every_n_epochs"], w_motion_disc=w_motion_disc,
         disc_lr=training.get("disc_lr", 1e-4),
         disc_weight_decay=training.get("disc_weight_decay", 1e-4), w_latent=w_latent,
+        w_vme_motion=w_vme_motion,
     )  # fmt: skip
     motion = None
     if module.discriminator is not None:

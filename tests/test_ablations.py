@@ -37,6 +37,7 @@ EXPECTED: dict[str, set[str]] = {
     "slerp_filter": {"eval.post_filter"},
     "latent_match": {"model.loss.w_latent"},
     "vme_motion": {"model.loss.w_vme_motion"},
+    "latent_init": {"model.latent_init"},
 }
 
 

@@ -171,3 +171,47 @@ def test_vme_motion_term_is_the_within_window_motion_error_of_the_vme(body) -> N
     assert all(p.grad is None or not p.grad.any() for p in model.regressor.parameters())
     with pytest.raises(ValueError, match="w_vme_motion: expected a weight"):
         VideoLitModule(model, VideoLoss(), protocol, w_vme_motion=-1)
+
+
+def test_latent_init_starts_e_motion_with_the_spread_of_the_vaes_mu(body) -> None:
+    """model.latent_init=vae_mu: on the training windows, the codes before any step have the
+    per-dimension mean and std of the frozen VAE's μ of those windows."""
+    import numpy as np
+
+    from meva.training.latent_init import init_code_affine, labelled_training_windows
+    from meva.video.dataset import VideoDatasetPart, VideoSequence
+
+    torch.manual_seed(0)
+    vae = MotionVAE(window=W, latent_dim=5, encoder_hidden=8, decoder_hidden=8, mlp_hidden=[8],
+                    init_mlp_hidden=[8])  # fmt: skip
+    model = build_meva(D, vae, body, W, True, True, True, ENC, EMO, MRR, code_affine=True)
+    rng = np.random.default_rng(0)
+
+    def seq(i: int, w_smpl: float) -> VideoSequence:
+        T = 35
+        return VideoSequence(
+            name=f"s{i}", dataset="d", fps=30.0,
+            features=rng.normal(size=(T, D)).astype(np.float32),
+            kp2d=np.zeros((T, 14, 3), np.float32), w_smpl=np.full(T, w_smpl, np.float32),
+            w_3d=np.ones(T, np.float32), valid=np.ones(T, bool),
+            joints3d=np.zeros((T, 14, 3), np.float32),
+            pose=(0.3 * rng.normal(size=(T, 72))).astype(np.float32),
+            betas=np.zeros((T, 10), np.float32),
+        )  # fmt: skip
+
+    parts = {"d": VideoDatasetPart("d", [seq(i, 1.0) for i in range(6)] + [seq(9, 0.0)], 10)}
+    features, rot6d = labelled_training_windows(parts, W)
+    assert features.shape == (6 * 3, W, D) and rot6d.shape == (18, W, 144)  # not the w_smpl=0
+    before = model.motion_code(model.ste(features)).detach()
+    init_code_affine(model, parts)
+    with torch.no_grad():
+        z = model.motion_code(model.ste(features))
+        mu = model.vae.encode(rot6d)[0]
+    assert not torch.allclose(before.std(0), mu.std(0), rtol=0.1)  # PyTorch's init: another spread
+    torch.testing.assert_close(z.mean(0), mu.mean(0), atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(z.std(0), mu.std(0), atol=1e-5, rtol=1e-4)
+    # The map is part of the model's state (saved with it) and off unless asked for.
+    assert {"code_shift", "code_scale"} <= set(model.state_dict())
+    assert "code_shift" not in _meva(body).state_dict()
+    with pytest.raises(ValueError, match="without code_affine"):
+        init_code_affine(_meva(body), parts)

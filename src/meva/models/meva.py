@@ -76,7 +76,8 @@ class MEVA(nn.Module):
     STE), ``motion_encoder`` (output size = the VAE's latent size, mean pooling), ``vae``,
     ``regressor`` (its ``refine_pose`` is ``use_mrr``), ``body``, ``pretrained_vae`` (freeze the
     VAE), ``init_mlp_hidden`` (VAErec's trainable first-frame MLP; unused for VAErecV2) and
-    ``seqlen`` (the training window, ≤ the VAE's W).
+    ``seqlen`` (the training window, ≤ the VAE's W), ``code_affine`` (a fixed per-dimension
+    shift and scale on E_motion's code, :meth:`set_code_affine`; off in the paper).
     """
 
     def __init__(
@@ -89,6 +90,7 @@ class MEVA(nn.Module):
         seqlen: int,
         pretrained_vae: bool = True,
         init_mlp_hidden: int = 256,
+        code_affine: bool = False,
     ) -> None:
         super().__init__()
         self.feature_dim = motion_encoder.input_dim if ste is None else ste.input_dim
@@ -129,6 +131,10 @@ class MEVA(nn.Module):
         else:
             self.init_mlp = None
         self._freeze_vae()
+        self.code_affine = bool(code_affine)
+        if self.code_affine:  # z = shift + scale ⊙ E_motion(x), set by set_code_affine
+            self.register_buffer("code_shift", torch.zeros(vae.latent_dim))
+            self.register_buffer("code_scale", torch.ones(vae.latent_dim))
         self.register_buffer("mean_shape", torch.zeros(body.num_betas))
         self.register_buffer("mean_cam", torch.tensor([0.9, 0.0, 0.0]))
 
@@ -171,8 +177,24 @@ class MEVA(nn.Module):
         self.mean_cam.copy_(cam)
 
     def motion_code(self, step_features: torch.Tensor) -> torch.Tensor:
-        """E_motion: (N, T, F) → z (N, latent)."""
-        return self.motion_encoder(step_features)
+        """E_motion: (N, T, F) → z (N, latent); with ``code_affine``, shift + scale ⊙ E(x)."""
+        z = self.motion_encoder(step_features)
+        return self.code_shift + self.code_scale * z if self.code_affine else z
+
+    def set_code_affine(self, shift: torch.Tensor, scale: torch.Tensor) -> None:
+        """Set the fixed per-dimension shift and scale (latent,) of E_motion's output
+        (``code_affine`` models only; scale > 0)."""
+        if not self.code_affine:
+            raise ValueError("set_code_affine: this MEVA was built without code_affine")
+        shift = torch.as_tensor(shift, dtype=self.code_shift.dtype)
+        scale = torch.as_tensor(scale, dtype=self.code_scale.dtype)
+        if shift.shape != self.code_shift.shape or scale.shape != self.code_scale.shape:
+            raise ValueError(f"set_code_affine: expected ({self.vae.latent_dim},) each, got "
+                             f"{tuple(shift.shape)} and {tuple(scale.shape)}")  # fmt: skip
+        if not (torch.isfinite(shift).all() and torch.isfinite(scale).all() and (scale > 0).all()):
+            raise ValueError("set_code_affine: shift must be finite and scale finite and > 0")
+        self.code_shift.copy_(shift)
+        self.code_scale.copy_(scale)
 
     def decode_motion(self, z: torch.Tensor, frames: int) -> torch.Tensor:
         """VME: z (N, latent) → the coarse motion (N, frames, 144), 6D."""
@@ -216,6 +238,7 @@ def build_meva(
     motion_encoder: dict,
     regressor: dict,
     init_mlp_hidden: int = 256,
+    code_affine: bool = False,
 ) -> MEVA:
     """MEVA from the ``model`` config's blocks: ``encoder`` (the STE's TemporalEncoder
     arguments), ``motion_encoder`` (E_motion's), ``regressor`` (the IterativeRegressor's); the
@@ -232,4 +255,4 @@ def build_meva(
                              **regressor)  # fmt: skip
     return MEVA(ste=ste, motion_encoder=e_motion, vae=vae, regressor=mrr, body=body,
                 seqlen=seqlen, pretrained_vae=pretrained_vae,
-                init_mlp_hidden=init_mlp_hidden)  # fmt: skip
+                init_mlp_hidden=init_mlp_hidden, code_affine=code_affine)  # fmt: skip

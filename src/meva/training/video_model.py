@@ -92,9 +92,13 @@ def load_pretrained_vae(
 _SHARED_MODEL_KEYS = frozenset({"name", "seqlen", "encoder", "regressor", "loss", "training"})
 MODEL_KEYS: Mapping[str, frozenset[str]] = {
     "meva": _SHARED_MODEL_KEYS | {"use_ste", "use_mrr", "pretrained_vae", "motion_encoder",
-                                  "init_mlp_hidden"},
+                                  "init_mlp_hidden", "latent_init"},
     "vibe": _SHARED_MODEL_KEYS | {"discriminator"},
 }  # fmt: skip
+# model.latent_init (absent = "none", the paper): "vae_mu" gives E_motion's code a fixed
+# per-dimension shift and scale so that at the start of training the codes of the training windows
+# have the mean and spread of the frozen VAE's μ of those windows (issue #20).
+LATENT_INITS = ("none", "vae_mu")
 TRAINING_KEYS = frozenset({
     "lr", "weight_decay", "batch_size", "iters_per_epoch", "epochs", "lr_patience", "lr_factor",
     "grad_clip_norm", "num_workers", "eval_chunk_size", "val_every_n_epochs", "disc_lr",
@@ -126,7 +130,13 @@ def check_model_config(model_cfg: Mapping[str, Any]) -> None:
         raise ValueError(
             f"model: unknown key(s) {sorted(unknown)}; expected {sorted(MODEL_KEYS[name])}"
         )
-    missing = MODEL_KEYS[name] - keys - {"discriminator"}
+    missing = MODEL_KEYS[name] - keys - {"discriminator", "latent_init"}  # optional ones
+    latent_init = model_cfg.get("latent_init", "none")
+    if latent_init not in LATENT_INITS:
+        raise ValueError(f"model.latent_init: expected one of {LATENT_INITS}, got {latent_init!r}")
+    if latent_init != "none" and not model_cfg.get("pretrained_vae", False):
+        raise ValueError(f"model.latent_init={latent_init!r} places E_motion's codes on the "
+                         "pretrained VAE's μ: it needs model.pretrained_vae=true")  # fmt: skip
     if missing:
         raise ValueError(f"model={name}: missing key(s) {sorted(missing)}")
     other = keys - MODEL_KEYS[name]
@@ -171,6 +181,7 @@ def build_video_model(
             motion_encoder=dict(model_cfg["motion_encoder"]),
             regressor=dict(model_cfg["regressor"]),
             init_mlp_hidden=int(model_cfg["init_mlp_hidden"]),
+            code_affine=model_cfg.get("latent_init", "none") != "none",
         )  # fmt: skip
     if name == "vibe":
         if vae is not None:

@@ -58,6 +58,7 @@ from meva.models.vibe import VIBE
 from meva.store import atomic_write
 from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.eval_stage import evaluate_sequences
+from meva.training.latent_init import init_code_affine
 from meva.training.video_losses import VideoLoss
 from meva.training.video_model import (
     MODEL_FILE,
@@ -386,6 +387,8 @@ def run_video_stage(
     if isinstance(model, MEVA) and not model.pretrained_vae and model.vae.normalize:
         _vae_normalization(model.vae, splits["train"], float(cfg.vae.train.normalize_min_std))
     _set_means(model, training_mean_parameters(splits["train"], body))
+    if isinstance(model, MEVA) and model.code_affine:  # model.latent_init (not in the paper)
+        init_code_affine(model, splits["train"])
     loss_cfg = dict(model_cfg["loss"])
     w_motion_disc = float(loss_cfg.pop("w_motion_disc", 0.5))
     w_latent = loss_cfg.pop("w_latent", 0.0)  # not in the paper: absent = off (issue #20)

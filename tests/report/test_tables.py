@@ -100,7 +100,7 @@ def test_table4_notes_the_within_window_motion_of_every_row(composer, tmp_path) 
     notes = md.split("## Notes")[1].split("## Protocol")[0]
     assert ("- MEVA, 3DPW (wild): VME motion err 40.5 ± 0.7 / MRR motion err 29.5 ± 0.7 / "
             "GT motion 38.0 ± 0.0") in notes  # fmt: skip
-    assert "- MEVA-without using pretrained VAE, 3DPW (wild): VME motion err missing" in notes
+    assert "- MEVA-without using pretrained VAE, 3DPW (wild): missing\n" in notes
     assert "VME motion err" not in md.split("## Notes")[0].split("\n\n")[2]  # not a column
     assert all(r["metric"] in ("mpjpe", "pa_mpjpe", "accel_error") for r in _csv(tmp_path))
     # The card says which training recipe ran.

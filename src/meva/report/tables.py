@@ -355,10 +355,11 @@ def _notes_lines(table: Table) -> list[str]:
             cs = [(row.notes[(d.id, m.id)], m) for m in metrics]
             texts = [_ours_text(c, m) for c, m in cs]
             source = cs[0][0].source or "no counterpart"
-            lines.append(
-                f"- {_escape(row.spec.label)}, {d.paper} ({source}): "
-                + " / ".join(f"{m.label} {t}" for (_, m), t in zip(cs, texts, strict=True))
-            )
+            if len(set(texts)) == 1 and not texts[0][:1].isdigit():  # one state for all
+                values = texts[0]
+            else:
+                values = " / ".join(f"{m.label} {t}" for (_, m), t in zip(cs, texts, strict=True))
+            lines.append(f"- {_escape(row.spec.label)}, {d.paper} ({source}): {values}")
     return [*lines, ""]
 
 

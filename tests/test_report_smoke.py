@@ -56,7 +56,7 @@ def test_report_runs_two_rows_and_writes_the_table(tmp_path: Path) -> None:
     assert "| 3DPW: ours (wild) | 3DPW: paper |" in md
     card = next(line for line in md.splitlines() if line.startswith("- `wild: joints=common14"))
     assert "| pelvis=mid(2,3) | PA: pred→gt similarity | windows W=12 O=10 seam=cut |" in card
-    assert card.endswith("| 80 frames, 2 sequences`")  # the protocol card, with its frames
+    assert card.endswith("| 80 frames, 2 sequences | recipe: paper losses (no latent matching)`")
     command = (
         f"python src/run.py -m experiment=ci stage=all paths.root_dir={tmp_path} trainer=ci seed=0"
     )

@@ -35,17 +35,3 @@ rows:
     overrides: []
     paper:
       3DPW: {mpjpe: 86.9, pa_mpjpe: 54.7, accel_error: 11.6}
-  # Not in the paper (issue #20, docs/models.md "Does the VME decode motion?"): the switches that
-  # act on E_motion's code, each its own row.
-  - id: latent_match
-    label: MEVA + latent matching (ours, not in the paper)
-    overrides: ["+ablation=latent_match"]
-    in_paper: false
-  - id: latent_match_vme_motion
-    label: MEVA + latent matching + VME-motion loss (ours)
-    overrides: ["+ablation=[latent_match,vme_motion]"]
-    in_paper: false
-  - id: latent_init_match_vme_motion
-    label: MEVA + latent init + latent matching + VME-motion loss (ours)
-    overrides: ["+ablation=[latent_init,latent_match,vme_motion]"]
-    in_paper: false

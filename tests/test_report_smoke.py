@@ -72,7 +72,8 @@ def test_report_runs_two_rows_at_two_seeds_and_judges_their_claims(tmp_path: Pat
     assert "seeds requested: 0, 1." in md
     card = next(line for line in md.splitlines() if line.startswith("- `wild: joints=common14"))
     assert "| pelvis=mid(2,3) | PA: pred→gt similarity | windows W=12 O=10 seam=cut |" in card
-    assert card.endswith("| 80 frames, 2 sequences`")  # the protocol card, with its frames
+    # the protocol card, with its frames and the training recipe
+    assert card.endswith("| 80 frames, 2 sequences | recipe: paper losses (no latent matching)`")
     command = (f"python src/run.py -m experiment=ci stage=all paths.root_dir={tmp_path} trainer=ci"
                " +ablation=no_pretrained_vae seed=0,1")  # fmt: skip
     assert command in md.splitlines()  # the exact command of the row not run

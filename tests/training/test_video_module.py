@@ -82,3 +82,136 @@ def test_optimiser_holds_exactly_the_trainable_parameters(body) -> None:
     assert not disc_ids & {id(p) for g in gen.param_groups for p in g["params"]}
     with pytest.raises(ValueError, match="lr_factor"):
         VideoLitModule(model, VideoLoss(), Protocol(window=W, overlap=0), lr_factor=2.0)
+
+
+def _latent_batch(model, n: int = 4) -> dict[str, torch.Tensor]:
+    """A training batch of ``n`` windows; windows 0 and 2 have SMPL labels in every frame,
+    window 1 in all but one, window 3 none."""
+    g = torch.Generator().manual_seed(5)
+    w_smpl = torch.zeros(n, W)
+    w_smpl[[0, 2]] = 1.0
+    w_smpl[1, 1:] = 1.0
+    return {"features": torch.randn(n, W, D, generator=g),
+            "kp2d": torch.cat([torch.rand(n, W, 14, 2, generator=g), torch.ones(n, W, 14, 1)], -1),
+            "joints3d": torch.randn(n, W, 14, 3, generator=g) * 0.2,
+            "pose": torch.randn(n, W, 72, generator=g) * 0.3,
+            "betas": torch.zeros(n, W, 10), "w_smpl": w_smpl, "w_3d": torch.ones(n, W)}  # fmt: skip
+
+
+def test_latent_matching_pulls_e_motion_to_the_frozen_encoders_mu(body) -> None:
+    """w_latent adds w · mean (z − μ)² over the fully labelled windows; only E_motion (and the
+    STE under it) gets its gradient, never the VAE."""
+    from meva.geometry.rotations import aa_to_rot6d
+
+    model = _meva(body).train()
+    batch = _latent_batch(model)
+    protocol = Protocol(window=W, overlap=0, seam="none")
+    plain = VideoLitModule(model, VideoLoss(), protocol)
+    matched = VideoLitModule(model, VideoLoss(), protocol, w_latent=2.0)
+    torch.manual_seed(1)
+    base, _ = plain._generator_loss(batch)
+    torch.manual_seed(1)  # the same dropout draws
+    total, terms = matched._generator_loss(batch)
+    with torch.no_grad():
+        rot6d = aa_to_rot6d(batch["pose"][[0, 2]].reshape(2, W, 24, 3)).reshape(2, W, 144)
+        mu = model.vae.encode(rot6d)[0]
+        step = model.ste(batch["features"][[0, 2]])
+        z = model.motion_code(step)
+    expected = (z - mu).pow(2).mean()
+    assert terms["latent"].item() == pytest.approx(expected.item(), rel=1e-5)
+    assert (total - base).item() == pytest.approx(2.0 * expected.item(), rel=1e-4)
+    model.zero_grad()
+    matched._latent_term(model(batch["features"]), batch).backward()
+    assert model.motion_encoder.linear.weight.grad.abs().sum() > 0
+    assert all(p.grad is None for p in model.vae.parameters())
+    assert all(p.grad is None or not p.grad.any() for p in model.regressor.parameters())
+    # No labelled window: the term is 0 and keeps the graph.
+    batch["w_smpl"].zero_()
+    _, terms = matched._generator_loss(batch)
+    assert terms["latent"].item() == 0.0
+
+
+def test_latent_matching_needs_a_pretrained_vae(body) -> None:
+    model = _meva(body)
+    protocol = Protocol(window=W, overlap=0, seam="none")
+    with pytest.raises(ValueError, match=r"w_latent: expected a weight ≥ 0"):
+        VideoLitModule(model, VideoLoss(), protocol, w_latent=-1.0)
+    model.pretrained_vae = False
+    with pytest.raises(ValueError, match="trains its VAE from scratch"):
+        VideoLitModule(model, VideoLoss(), protocol, w_latent=1.0)
+    VideoLitModule(model, VideoLoss(), protocol, w_latent=0.0)  # off: anything goes
+
+
+def test_vme_motion_term_is_the_within_window_motion_error_of_the_vme(body) -> None:
+    """w_vme_motion adds w · mean ‖(p − p̄) − (g − ḡ)‖² of the VME joints on fully 3D-labelled
+    windows: 0 for a VME whose motion is the ground truth's up to a constant pose offset."""
+    from meva.training.video_losses import window_motion_loss
+
+    model = _meva(body).train()
+    batch = _latent_batch(model)
+    batch["w_3d"][3, 4] = 0.0  # window 3 loses one 3D frame: not scored
+    protocol = Protocol(window=W, overlap=0, seam="none")
+    module = VideoLitModule(model, VideoLoss(), protocol, w_vme_motion=3.0)
+    pred = model(batch["features"], with_smpl24=False)
+    term = module._vme_motion_term(pred, batch)
+    vme = body.common14(rot6d_to_rotmat(pred["vme_pose_6d"].reshape(4, W, 24, 6)), pred["shape"])
+    p = vme[:3] - vme[:3, :, 2:4].mean(-2, keepdim=True)
+    g = batch["joints3d"][:3] - batch["joints3d"][:3, :, 2:4].mean(-2, keepdim=True)
+    expected = ((p - p.mean(1, keepdim=True)) - (g - g.mean(1, keepdim=True))).pow(2).mean()
+    assert term.item() == pytest.approx(expected.item(), rel=1e-5)
+    shifted = g + torch.tensor([0.1, -0.2, 0.05])  # a pose offset: no motion error
+    w = torch.ones(3, W)
+    assert window_motion_loss(shifted, g, w).item() == pytest.approx(0.0, abs=1e-12)
+    torch.manual_seed(2)
+    _, terms = module._generator_loss(batch)
+    assert "vme_motion" in terms and terms["vme_motion"] > 0
+    model.zero_grad()
+    term.backward()
+    assert model.motion_encoder.linear.weight.grad.abs().sum() > 0  # it trains E_motion
+    assert all(p.grad is None or not p.grad.any() for p in model.regressor.parameters())
+    with pytest.raises(ValueError, match="w_vme_motion: expected a weight"):
+        VideoLitModule(model, VideoLoss(), protocol, w_vme_motion=-1)
+
+
+def test_latent_init_starts_e_motion_with_the_spread_of_the_vaes_mu(body) -> None:
+    """model.latent_init=vae_mu: on the training windows, the codes before any step have the
+    per-dimension mean and std of the frozen VAE's μ of those windows."""
+    import numpy as np
+
+    from meva.training.latent_init import init_code_affine, labelled_training_windows
+    from meva.video.dataset import VideoDatasetPart, VideoSequence
+
+    torch.manual_seed(0)
+    vae = MotionVAE(window=W, latent_dim=5, encoder_hidden=8, decoder_hidden=8, mlp_hidden=[8],
+                    init_mlp_hidden=[8])  # fmt: skip
+    model = build_meva(D, vae, body, W, True, True, True, ENC, EMO, MRR, code_affine=True)
+    rng = np.random.default_rng(0)
+
+    def seq(i: int, w_smpl: float) -> VideoSequence:
+        T = 35
+        return VideoSequence(
+            name=f"s{i}", dataset="d", fps=30.0,
+            features=rng.normal(size=(T, D)).astype(np.float32),
+            kp2d=np.zeros((T, 14, 3), np.float32), w_smpl=np.full(T, w_smpl, np.float32),
+            w_3d=np.ones(T, np.float32), valid=np.ones(T, bool),
+            joints3d=np.zeros((T, 14, 3), np.float32),
+            pose=(0.3 * rng.normal(size=(T, 72))).astype(np.float32),
+            betas=np.zeros((T, 10), np.float32),
+        )  # fmt: skip
+
+    parts = {"d": VideoDatasetPart("d", [seq(i, 1.0) for i in range(6)] + [seq(9, 0.0)], 10)}
+    features, rot6d = labelled_training_windows(parts, W)
+    assert features.shape == (6 * 3, W, D) and rot6d.shape == (18, W, 144)  # not the w_smpl=0
+    before = model.motion_code(model.ste(features)).detach()
+    init_code_affine(model, parts)
+    with torch.no_grad():
+        z = model.motion_code(model.ste(features))
+        mu = model.vae.encode(rot6d)[0]
+    assert not torch.allclose(before.std(0), mu.std(0), rtol=0.1)  # PyTorch's init: another spread
+    torch.testing.assert_close(z.mean(0), mu.mean(0), atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(z.std(0), mu.std(0), atol=1e-5, rtol=1e-4)
+    # The map is part of the model's state (saved with it) and off unless asked for.
+    assert {"code_shift", "code_scale"} <= set(model.state_dict())
+    assert "code_shift" not in _meva(body).state_dict()
+    with pytest.raises(ValueError, match="without code_affine"):
+        init_code_affine(_meva(body), parts)

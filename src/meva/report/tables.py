@@ -76,6 +76,7 @@ class TableRow:
     n_requested: int
     facts: Mapping[str, str] = field(default_factory=dict)
     flags: tuple[str, ...] = ()
+    notes: Mapping[tuple[str, str], Cell] = field(default_factory=dict)  # note_metrics' cells
 
     @property
     def label(self) -> str:
@@ -188,9 +189,12 @@ def build_table(
             for d in spec.datasets
             for m in spec.metrics
         }
+        # An artifact older than a note metric just shows it as missing: not a table problem.
+        notes = {(d.id, m.id): _cell(spec, row, d, m, results, state, [])
+                 for d in spec.datasets for m in spec.note_metrics}  # fmt: skip
         rows.append(TableRow(row, state, cells, results, issues, sum(r.done for r in results),
                              len(entries), (config_facts or {}).get(row.id, {}),
-                             row_flags(results)))  # fmt: skip
+                             row_flags(results), notes))  # fmt: skip
     return Table(spec, tuple(rows), tuple(dict.fromkeys(problems)))
 
 
@@ -285,7 +289,8 @@ def _cards(result: RunResult, sources: set[str]) -> list[str]:
     """The protocol card(s) of a done run, for the test sets / splits the table shows.
 
     eval: each test set's card with its frame and sequence counts (``metrics.json``'s
-    ``counts``, or ``per_sequence.json`` for older artifacts: :attr:`RunResult.test_cards`), else
+    ``counts``, or ``per_sequence.json`` for older artifacts: :attr:`RunResult.test_cards`) and
+    the training recipe where ``metrics.json`` names it (``recipe``), else
     the protocol line of ``metrics.json``; vae: its protocol mapping as one line, with each
     split's frames.
     """
@@ -293,8 +298,10 @@ def _cards(result: RunResult, sources: set[str]) -> list[str]:
     if protocol is None:
         return []
     shown = {k: v for k, v in result.test_cards.items() if k in sources}
+    recipe = result.metrics.get("recipe")  # eval artifacts since issue #20
     if shown:
-        return [f"{name}: {card}" for name, card in sorted(shown.items())]
+        tail = f" | recipe: {recipe}" if isinstance(recipe, str) else ""
+        return [f"{name}: {card}{tail}" for name, card in sorted(shown.items())]
     if isinstance(protocol, str):
         return [protocol]
     if not isinstance(protocol, dict):
@@ -355,6 +362,29 @@ def _setup_lines(table: Table, context: TableContext) -> list[str]:
     return lines
 
 
+def _notes_lines(table: Table) -> list[str]:
+    """The ``note_metrics`` per row and dataset: ours only (the paper reports none)."""
+    metrics = table.spec.note_metrics
+    if not metrics:
+        return []
+    units = ", ".join(f"{m.label} ({m.unit})" for m in metrics)
+    lines = ["## Notes", "", f"Not in the paper; ours as in the table (mean ± std over the done "
+             f"seeds): {units}.", ""]  # fmt: skip
+    for row in table.rows:
+        if row.spec.reported_only:
+            continue
+        for d in table.spec.datasets:
+            cs = [(row.notes[(d.id, m.id)], m) for m in metrics]
+            texts = [_ours_text(c, m) for c, m in cs]
+            source = cs[0][0].source or "no counterpart"
+            if len(set(texts)) == 1 and not texts[0][:1].isdigit():  # one state for all
+                values = texts[0]
+            else:
+                values = " / ".join(f"{m.label} {t}" for (_, m), t in zip(cs, texts, strict=True))
+            lines.append(f"- {escape_cell(row.label)}, {d.paper} ({source}): {values}")
+    return [*lines, ""]
+
+
 def _requested_seeds(table: Table) -> list[int]:
     return sorted({r.plan.seed for row in table.rows for r in row.results}
                   | {i.seed for row in table.rows for i in row.issues})  # fmt: skip
@@ -364,7 +394,8 @@ def render_markdown(table: Table, context: TableContext) -> str:
     """The table's Markdown page: the table, setup, protocol, runs, not-run commands, problems."""
     spec = table.spec
     out = [f"# {spec.title}", "", spec.caption, "", *_table_lines(table), "",
-           *_setup_lines(table, context), "", "## Protocol", "", *_protocol_lines(table), "",
+           *_setup_lines(table, context), "", *_notes_lines(table), "## Protocol", "",
+           *_protocol_lines(table), "",
            "## Runs", "", *_runs_lines(table, context), ""]  # fmt: skip
     if context.not_run_commands:
         out += ["## Not run yet", "", "Each command runs the missing rows (from the project "

@@ -13,6 +13,17 @@ Every term is computed on a batch of windows (N, T) and returns a scalar:
   identity on rotations, so the matrices are compared directly.)
 - **shape** (``w_shape`` = 0.06): squared error on the 10 betas of the ``w_smpl`` frames.
 
+Optional, not in the paper (``latent_match_loss``, weight ``model.loss.w_latent``, off unless
+set; issue #20): MEVA's E_motion code z against the frozen VAE encoder's μ of the same
+ground-truth window, mean squared difference over the latent dimensions, averaged over the
+windows whose every frame has SMPL labels (``w_smpl`` > 0); 0 when a batch has none.
+
+Optional, not in the paper (``window_motion_loss``, weight ``model.loss.w_vme_motion``, off
+unless set; issue #20): MEVA's coarse VME joints about their own window mean against the ground
+truth's joints about theirs (both pelvis-centred), squared error averaged over the elements of
+the windows whose every frame has ``w_3d`` > 0: the training counterpart of the evaluation's
+within-window motion error (``meva.evaluation.motion``).
+
 A sample contributes only the terms its labels allow: the 3D, pose and shape terms average over
 the frames with a positive weight (each frame's error scaled by its weight, so 0/1 weights give
 exactly the original's boolean selection) and are 0 when a batch has none. Padding frames carry
@@ -25,9 +36,10 @@ from collections.abc import Mapping
 
 import torch
 
-from meva.geometry.rotations import aa_to_rotmat
+from meva.geometry.rotations import aa_to_rot6d, aa_to_rotmat
 
-__all__ = ["LOSS_TERMS", "VideoLoss"]
+__all__ = ["LOSS_TERMS", "VideoLoss", "labelled_windows", "latent_match_loss",
+           "window_motion_loss"]  # fmt: skip
 
 LOSS_TERMS = ("kp2d", "kp3d", "pose", "shape")
 _HIPS = (2, 3)
@@ -115,3 +127,44 @@ class VideoLoss(torch.nn.Module):
         terms = self.terms(pred, batch)
         total = sum(self.weights[k] * v for k, v in terms.items())
         return total, {k: v.detach() for k, v in terms.items()}
+
+
+def labelled_windows(batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    """The windows of ``batch`` whose every frame has SMPL labels: their mask (N,) bool and their
+    ground-truth pose as 6D (n, T, 144) (column layout, ``meva.geometry.rotations``)."""
+    w_smpl = _require(batch, "w_smpl", "batch")
+    pose = _require(batch, "pose", "batch")
+    mask = (w_smpl > 0).all(dim=1)
+    chosen = pose[mask]
+    joints = chosen.shape[-1] // 3
+    return mask, aa_to_rot6d(chosen.reshape(*chosen.shape[:2], joints, 3)).flatten(2)
+
+
+def latent_match_loss(z: torch.Tensor, mu: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean over the windows of ``mask`` (N,) of the mean squared difference between E_motion's
+    codes ``z`` (N, L) and the VAE's μ (n, L) of those windows (n = mask.sum()); 0 when n = 0
+    (keeping the graph)."""
+    if mu.shape[0] != int(mask.sum()) or (mu.shape[0] and mu.shape[1:] != z.shape[1:]):
+        raise ValueError(f"latent_match_loss: μ {tuple(mu.shape)} must have one row per masked "
+                         f"window of z {tuple(z.shape)} ({int(mask.sum())})")  # fmt: skip
+    if mu.shape[0] == 0:
+        return z.sum() * 0.0
+    return (z[mask] - mu.to(z.dtype)).pow(2).mean()
+
+
+def window_motion_loss(
+    pred_joints: torch.Tensor, gt_joints: torch.Tensor, w_3d: torch.Tensor
+) -> torch.Tensor:
+    """Squared error of the pelvis-centred joints (N, T, 14, 3) about their window mean against
+    the ground truth's about theirs, averaged over the elements of the windows whose every frame
+    has ``w_3d`` (N, T) > 0; 0 when none (keeping the graph)."""
+    if pred_joints.shape != gt_joints.shape or pred_joints.shape[:2] != w_3d.shape:
+        shapes = (tuple(pred_joints.shape), tuple(gt_joints.shape), tuple(w_3d.shape))
+        raise ValueError(f"window_motion_loss: joints {shapes[0]} and {shapes[1]}, w_3d "
+                         f"{shapes[2]} disagree")  # fmt: skip
+    mask = (w_3d > 0).all(dim=1)
+    if not mask.any():
+        return pred_joints.sum() * 0.0
+    p = _pelvis_centred(pred_joints[mask])
+    g = _pelvis_centred(gt_joints[mask].to(p.dtype))
+    return ((p - p.mean(dim=1, keepdim=True)) - (g - g.mean(dim=1, keepdim=True))).pow(2).mean()

@@ -12,6 +12,14 @@ prediction, which validation and the ``eval`` stage share.
 - validation runs every validation sequence whole through :func:`predict_sequence` (all windows
   batched, the configured protocol's windows and seams, no post-filter) and scores it with
   :func:`meva.evaluation.evaluate`; logs ``val/{mpjpe,pa_mpjpe,accel_error,...}``;
+- with ``w_latent`` > 0 (MEVA on a pretrained VAE only; not in the paper, issue #20) the loss
+  adds ``w_latent ·`` :func:`~meva.training.video_losses.latent_match_loss`: E_motion's code
+  against the frozen VAE encoder's μ of the ground-truth window, on the windows with SMPL labels
+  in every frame (logged ``train/latent``);
+- with ``w_vme_motion`` > 0 (MEVA only; not in the paper, issue #20) the loss adds
+  ``w_vme_motion ·`` :func:`~meva.training.video_losses.window_motion_loss` of the coarse VME
+  joints (the VME pose with the regressed shape, detached) on the windows with 3D labels in
+  every frame (logged ``train/vme_motion``);
 - with a motion discriminator (VIBE's, optional) training switches to manual optimisation: one
   generator step on the losses plus ``w_motion_disc · E[(D(fake) − 1)²]``, then one
   discriminator step on ``w_motion_disc · (E[(D(real) − 1)²] + E[D(fake)²])`` with its own Adam;
@@ -43,7 +51,12 @@ from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
 from meva.training.lightning_hooks import TrainingHooks
 from meva.training.optim import adam_optimizer
-from meva.training.video_losses import VideoLoss
+from meva.training.video_losses import (
+    VideoLoss,
+    labelled_windows,
+    latent_match_loss,
+    window_motion_loss,
+)
 from meva.video.dataset import VideoSequence
 
 __all__ = [
@@ -146,6 +159,32 @@ class SequenceDataset(Dataset):
         }
 
 
+def _check_latent_weight(model: nn.Module, w_latent: float) -> None:
+    """``model.loss.w_latent`` must be ≥ 0, and > 0 only for MEVA on a pretrained (frozen) VAE:
+    the target is that VAE's encoder μ."""
+    if isinstance(w_latent, bool) or not isinstance(w_latent, int | float) or not w_latent >= 0:
+        raise ValueError(f"model.loss.w_latent: expected a weight ≥ 0, got {w_latent!r}")
+    if w_latent > 0 and not getattr(model, "pretrained_vae", False):
+        raise ValueError(
+            f"model.loss.w_latent={w_latent}: the latent-matching loss pulls E_motion's code to "
+            f"the frozen pretrained VAE's μ; {type(model).__name__} "
+            f"{'has no VAE' if not hasattr(model, 'vae') else 'trains its VAE from scratch'} "
+            "(use it with model=meva and model.pretrained_vae=true, or set w_latent to 0)"
+        )
+
+
+def _check_vme_motion_weight(model: nn.Module, w_vme_motion: float) -> None:
+    """``model.loss.w_vme_motion`` must be ≥ 0, and > 0 only for a model with a VME (MEVA)."""
+    if (isinstance(w_vme_motion, bool) or not isinstance(w_vme_motion, int | float)
+            or not w_vme_motion >= 0):  # fmt: skip
+        raise ValueError(f"model.loss.w_vme_motion: expected a weight ≥ 0, got {w_vme_motion!r}")
+    if w_vme_motion > 0 and not hasattr(model, "vae"):
+        raise ValueError(
+            f"model.loss.w_vme_motion={w_vme_motion}: {type(model).__name__} has no coarse VME "
+            "motion to supervise (use it with model=meva, or set it to 0)"
+        )
+
+
 def _lsgan_real(scores: torch.Tensor) -> torch.Tensor:
     return (scores - 1.0).pow(2).mean()
 
@@ -161,7 +200,8 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
     ``discriminator`` attribute enables adversarial training), ``loss``, the optimiser and
     schedule settings, ``protocol`` (validation windows/seams; its post-filter is not applied),
     ``eval_chunk_size`` (windows per validation batch), ``w_motion_disc`` and the
-    discriminator's ``disc_lr`` / ``disc_weight_decay``.
+    discriminator's ``disc_lr`` / ``disc_weight_decay``, ``w_latent`` and ``w_vme_motion``
+    (the latent-matching and VME-motion terms' weights; 0 = off, the paper).
     """
 
     def __init__(
@@ -179,8 +219,14 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         w_motion_disc: float = 0.5,
         disc_lr: float = 1e-4,
         disc_weight_decay: float = 1e-4,
+        w_latent: float = 0.0,
+        w_vme_motion: float = 0.0,
     ) -> None:
         super().__init__()
+        _check_latent_weight(model, w_latent)
+        _check_vme_motion_weight(model, w_vme_motion)
+        self.w_latent = float(w_latent)
+        self.w_vme_motion = float(w_vme_motion)
         if not lr > 0 or weight_decay < 0 or lr_patience < 0 or not 0 < lr_factor < 1:
             raise ValueError(
                 "model.training: expected lr > 0, weight_decay ≥ 0, lr_patience ≥ 0 and "
@@ -244,6 +290,14 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         pred = self.model(batch["features"], with_smpl24=False)
         total, terms = self.loss(pred, batch)
         terms = dict(terms)
+        if self.w_latent > 0:
+            latent = self._latent_term(pred, batch)
+            total = total + self.w_latent * latent
+            terms["latent"] = latent.detach()
+        if self.w_vme_motion > 0:
+            motion = self._vme_motion_term(pred, batch)
+            total = total + self.w_vme_motion * motion
+            terms["vme_motion"] = motion.detach()
         if self.discriminator is not None:
             fake = pred["pose_aa"][:, :, 1:].flatten(2)
             adv = _lsgan_real(self.discriminator(fake))
@@ -251,6 +305,26 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
             terms["adv_gen"] = adv.detach()
             terms["_fake"] = fake.detach()
         return total, terms
+
+    def _latent_term(
+        self, pred: Mapping[str, torch.Tensor], batch: Mapping[str, torch.Tensor]
+    ) -> torch.Tensor:
+        """The latent-matching term: ``motion_z`` against the frozen VAE's μ of the labelled
+        ground-truth windows (no gradient reaches the VAE)."""
+        mask, rot6d = labelled_windows(batch)
+        with torch.no_grad():
+            mu = self.model.vae.encode(rot6d)[0] if len(rot6d) else rot6d.new_zeros(0)
+        return latent_match_loss(pred["motion_z"], mu, mask)
+
+    def _vme_motion_term(
+        self, pred: Mapping[str, torch.Tensor], batch: Mapping[str, torch.Tensor]
+    ) -> torch.Tensor:
+        """The VME-motion term: the coarse VME pose posed with the (detached) regressed shape,
+        its within-window motion against the ground truth's."""
+        vme = pred["vme_pose_6d"]
+        rotmat = rot6d_to_rotmat(vme.reshape(*vme.shape[:2], -1, 6))
+        joints = self.model.body.common14(rotmat, pred["shape"].detach())
+        return window_motion_loss(joints, batch["joints3d"], batch["w_3d"])
 
     def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor | None:
         video = batch.get("video", batch)

@@ -62,6 +62,7 @@ from meva.plain_config import plain
 from meva.store import atomic_write
 from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.eval_stage import evaluate_sequences
+from meva.training.latent_init import init_code_affine
 from meva.training.video_losses import VideoLoss
 from meva.training.video_model import (
     MODEL_FILE,
@@ -359,8 +360,12 @@ def _lit_module(
     if isinstance(model, MEVA) and not model.pretrained_vae and model.vae.normalize:
         _vae_normalization(model.vae, train, float(cfg.vae.train.normalize_min_std))
     _set_means(model, training_mean_parameters(train, body))
+    if isinstance(model, MEVA) and model.code_affine:  # model.latent_init (not in the paper)
+        init_code_affine(model, train)
     loss_cfg = dict(model_cfg["loss"])
     w_motion_disc = float(loss_cfg.pop("w_motion_disc", 0.5))
+    w_latent = loss_cfg.pop("w_latent", 0.0)  # not in the paper: absent = off (issue #20)
+    w_vme_motion = loss_cfg.pop("w_vme_motion", 0.0)  # likewise
     return VideoLitModule(
         model=model, loss=VideoLoss(**loss_cfg),
         protocol=validation_protocol(int(model_cfg["seqlen"])),
@@ -369,7 +374,8 @@ def _lit_module(
         grad_clip_norm=training["grad_clip_norm"], eval_chunk_size=training["eval_chunk_size"],
         val_every_n_epochs=training["val_every_n_epochs"], w_motion_disc=w_motion_disc,
         disc_lr=training.get("disc_lr", 1e-4),
-        disc_weight_decay=training.get("disc_weight_decay", 1e-4),
+        disc_weight_decay=training.get("disc_weight_decay", 1e-4), w_latent=w_latent,
+        w_vme_motion=w_vme_motion,
     )  # fmt: skip
 
 

@@ -38,10 +38,11 @@ from typing import Any
 import numpy as np
 import torch
 from omegaconf import DictConfig
+from tqdm import tqdm
 
 from meva.evaluation.filters import RotationFilter
 from meva.evaluation.motion import MotionTally, plan_segments, reproduced_share
-from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
+from meva.evaluation.protocol import EvalResult, EvalSequence, Protocol, evaluate
 from meva.evaluation.windows import plan_windows
 from meva.geometry.body import BodyModel, build_body_model
 from meva.geometry.rotations import rot6d_to_rotmat
@@ -158,6 +159,45 @@ def _motion_metrics(tallies: Mapping[str, MotionTally]) -> dict[str, float]:
     return out
 
 
+def _predict_one(
+    model: MEVA | VIBE,
+    seq: VideoSequence,
+    protocol: Protocol,
+    post: RotationFilter | None,
+    with_verts: bool,
+    chunk_size: int,
+    with_vme: bool,
+) -> tuple[dict[str, torch.Tensor], torch.Tensor | None, torch.Tensor | None]:
+    """One sequence through the model under ``protocol``: (the stitched outputs, the VME's
+    common-14 joints when ``with_vme``, the ground-truth vertices when ``with_verts``)."""
+    body = model.body
+    features = torch.from_numpy(np.ascontiguousarray(seq.features, dtype=np.float32))
+    with torch.no_grad():
+        stitched = predict_sequence(model, features, protocol.window, protocol.overlap,
+                                    protocol.seam, chunk_size,
+                                    extra=("vme_pose_6d",) if with_vme else ())  # fmt: skip
+        out = sequence_outputs(body, stitched, post, with_vertices=with_verts)
+        vme = _coarse_joints(body, stitched, post) if with_vme else None
+        gt_verts = None
+        if with_verts:
+            pose = torch.from_numpy(np.asarray(seq.pose, dtype=np.float32)).reshape(-1, 24, 3)
+            gt_verts = body(pose, torch.from_numpy(np.asarray(seq.betas, dtype=np.float32)))
+            gt_verts = gt_verts.vertices
+    return out, vme, gt_verts
+
+
+def _occluded_mpjpe(result: EvalResult, occluded: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """MPJPE over the scored frames with an occluded joint (``mpjpe_occluded``, and their
+    count); empty when the data marks no occlusion."""
+    if not occluded:
+        return {}
+    errors = [result.per_frame[name]["mpjpe"][mask] for name, mask in occluded.items()]
+    errors = np.concatenate(errors)
+    errors = errors[~np.isnan(errors)]
+    return {"mpjpe_occluded": float(errors.mean()) if errors.size else float("nan"),
+            "n_occluded_frames": int(errors.size)}  # fmt: skip
+
+
 def evaluate_sequences(
     model: MEVA | VIBE,
     sequences: Sequence[VideoSequence],
@@ -192,12 +232,9 @@ def evaluate_sequences(
     key = "joints3d" if protocol.joint_set == "common14" else "joints3d_smpl24"
     with_verts = all(s.pose is not None and s.betas is not None for s in sequences)
     post = protocol.make_post_filter() if protocol.post_filter != "none" else None
-    body = model.body
     model.eval()
     evaluated, occluded, coarse_fine, frames = [], {}, {}, {}
     tallies = _motion_tallies(model)
-    from tqdm import tqdm
-
     for seq in tqdm(sequences, desc="evaluate", unit="seq", disable=None if progress else True):
         gt = getattr(seq, key)
         if gt is None:
@@ -210,24 +247,13 @@ def evaluate_sequences(
             continue
         seq = _leading(seq, scored)
         gt = getattr(seq, key)
-        features = torch.from_numpy(np.ascontiguousarray(seq.features, dtype=np.float32))
-        with torch.no_grad():
-            stitched = predict_sequence(model, features, protocol.window, protocol.overlap,
-                                        protocol.seam, chunk_size,
-                                        extra=("vme_pose_6d",) if "vme_" in tallies else (),
-                                        )  # fmt: skip
-            out = sequence_outputs(body, stitched, post, with_vertices=with_verts)
-            vme = _coarse_joints(body, stitched, post) if "vme_" in tallies else None
-            _add_motion(tallies, seq, protocol, {"": out["joints3d"], "vme_": vme})
-            gt_verts = None
-            if with_verts:
-                pose = torch.from_numpy(np.asarray(seq.pose, dtype=np.float32)).reshape(-1, 24, 3)
-                gt_verts = body(pose, torch.from_numpy(np.asarray(seq.betas, dtype=np.float32)))
-                gt_verts = gt_verts.vertices
-            if coarse and seq.joints3d is not None:
-                coarse_fine[name] = {"gt_joints": _scored_gt(seq, protocol),
-                                     "vme_joints": vme.numpy(),
-                                     "mrr_joints": out["joints3d"].numpy()}  # fmt: skip
+        out, vme, gt_verts = _predict_one(model, seq, protocol, post, with_verts, chunk_size,
+                                          "vme_" in tallies)  # fmt: skip
+        _add_motion(tallies, seq, protocol, {"": out["joints3d"], "vme_": vme})
+        if coarse and seq.joints3d is not None:
+            coarse_fine[name] = {"gt_joints": _scored_gt(seq, protocol),
+                                 "vme_joints": vme.numpy(),
+                                 "mrr_joints": out["joints3d"].numpy()}  # fmt: skip
         evaluated.append(EvalSequence(
             name=name, pred_joints=out[key], gt_joints=np.asarray(gt),
             pred_verts=out.get("vertices"), gt_verts=gt_verts, valid=np.asarray(seq.valid),
@@ -236,14 +262,7 @@ def evaluate_sequences(
         if seq.occluded is not None:
             occluded[name] = np.asarray(seq.occluded).any(axis=1)
     result = evaluate(evaluated, protocol)
-    metrics = dict(result.metrics)
-    if occluded:
-        errors = [result.per_frame[name]["mpjpe"][mask] for name, mask in occluded.items()]
-        errors = np.concatenate(errors)
-        errors = errors[~np.isnan(errors)]
-        metrics["mpjpe_occluded"] = float(errors.mean()) if errors.size else float("nan")
-        metrics["n_occluded_frames"] = int(errors.size)
-    metrics.update(_motion_metrics(tallies))
+    metrics = {**result.metrics, **_occluded_mpjpe(result, occluded), **_motion_metrics(tallies)}
     summary = {
         "metrics": metrics,
         "per_sequence": {k: dict(v) for k, v in result.per_sequence.items()},
@@ -314,6 +333,31 @@ def _log_motion(test: str, m: Mapping[str, float]) -> None:
                  "%.1f mm", test, m["motion_error"], m["gt_motion"])  # fmt: skip
 
 
+def _model_and_protocol(
+    cfg: DictConfig, video_checkpoint: str | Path
+) -> tuple[MEVA | VIBE, dict[str, Any], Protocol]:
+    """The video model (with its saved metadata) and the protocol ``cfg.eval``, checked against
+    each other: the training body, and a window no longer than MEVA's VAE window."""
+    body_cfg = plain(cfg.body)
+    model, meta = load_video_model(video_checkpoint, build_body_model(**body_cfg))
+    if meta["body"] != body_cfg:
+        raise ValueError(
+            f"video model {video_checkpoint} was trained with body {meta['body']}, but the eval "
+            f"config has body {body_cfg}; evaluate with the training body"
+        )
+    protocol = Protocol.from_mapping(plain(cfg.eval))
+    if protocol.window != model.seqlen:
+        log.warning("eval.window=%d differs from the window the model was trained on "
+                    "(model.seqlen=%d)", protocol.window, model.seqlen)  # fmt: skip
+    limit = _max_window(model)
+    if limit is not None and protocol.window > limit:
+        raise ValueError(
+            f"eval.window={protocol.window} is longer than the model's VAE window W={limit}; "
+            f"evaluate with eval.window ≤ {limit} (the default follows model.seqlen)"
+        )
+    return model, meta, protocol
+
+
 def run_eval_stage(
     cfg: DictConfig, out_dir: str | Path, video_checkpoint: str | Path
 ) -> dict[str, Any]:
@@ -338,23 +382,7 @@ def run_eval_stage(
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    body_cfg = plain(cfg.body)
-    model, meta = load_video_model(video_checkpoint, build_body_model(**body_cfg))
-    if meta["body"] != body_cfg:
-        raise ValueError(
-            f"video model {video_checkpoint} was trained with body {meta['body']}, but the eval "
-            f"config has body {body_cfg}; evaluate with the training body"
-        )
-    protocol = Protocol.from_mapping(plain(cfg.eval))
-    if protocol.window != model.seqlen:
-        log.warning("eval.window=%d differs from the window the model was trained on "
-                    "(model.seqlen=%d)", protocol.window, model.seqlen)  # fmt: skip
-    limit = _max_window(model)
-    if limit is not None and protocol.window > limit:
-        raise ValueError(
-            f"eval.window={protocol.window} is longer than the model's VAE window W={limit}; "
-            f"evaluate with eval.window ≤ {limit} (the default follows model.seqlen)"
-        )
+    model, meta, protocol = _model_and_protocol(cfg, video_checkpoint)
     test = video_split(cfg, "test")
     feature_dims = {s.feature_dim for part in test.values() for s in part.sequences}
     if feature_dims != {int(meta["feature_dim"])}:

@@ -39,8 +39,6 @@ log = logging.getLogger("report")
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 _BOOLS = {"true": True, "false": False}
-_OPTIONS = ("run_missing", "experiment", "seeds", "tables", "figures", "claims", "rows",
-            "in_process", "out_dir")  # fmt: skip
 
 
 def _names(value: str) -> tuple[str, ...] | None:

@@ -10,12 +10,14 @@ defaults:
   - vae: vae_v2
   - model: meva
   - eval: default
+  - predict: default
   - trainer: quick
   - experiment: quickstart
   - override hydra/job_logging: default
 
 # How far the stage chain vae → video → eval runs: all | vae | video | eval; body (the body
-# model demo) or plan (print every stage key and status, run nothing). See meva.pipeline.
+# model demo), plan (print every stage key and status, run nothing) or predict (run the trained
+# video model on predict.input; docs/predict.md). See meva.pipeline.
 stage: all
 seed: 0
 # Recompute a stage even if its artifact exists in the run store.

@@ -10,7 +10,9 @@ the chain stops:
 - ``vae`` / ``video`` / ``eval``: that stage and the ones it needs (VIBE and MEVA without a
   pretrained VAE need no ``vae`` stage);
 - ``all``: the same as ``eval`` (the default experiment);
-- ``plan``: print every stage's key and status, run nothing.
+- ``plan``: print every stage's key and status, run nothing;
+- ``predict``: run the finished ``video`` artifact of this config on ``predict.input`` into a
+  ``predict`` artifact (:func:`run_predict`; docs/predict.md); it never trains.
 
 With Lightning's plain ``ddp`` strategy (``trainer=ddp``), every extra process re-runs this
 pipeline; such a follower (:mod:`meva.training.distributed`) takes no lock and writes nothing in
@@ -41,12 +43,12 @@ log = logging.getLogger(__name__)
 
 STAGE_CHAIN = ("vae", "video", "eval")
 TRAINED_STAGES = ("vae", "video")  # the stages that call Lightning's fit (DDP collectives)
-TARGETS = ("body", "plan", "all", *STAGE_CHAIN)
+TARGETS = ("body", "plan", "all", *STAGE_CHAIN, "predict")
 
 # Config keys that hold machine paths or only change logging: never part of a stage key (the
 # data a path points at enters the key through its fingerprint instead).
 _PATH_KEYS = ("motion.root", "motion.mapping_file", "video.db_dir", "body.model_path",
-              "body.h36m_regressor_path")  # fmt: skip
+              "body.h36m_regressor_path", "predict.input")  # fmt: skip
 _COSMETIC_TRAINER_KEYS = ("enable_progress_bar", "enable_model_summary", "log_every_n_steps",
                           "num_sanity_val_steps")  # fmt: skip
 
@@ -92,6 +94,7 @@ def data_fingerprint(cfg: DictConfig, include: list[str]) -> dict[str, str]:
         "motion": ("motion.root", "motion.pattern"),
         "body": ("body.model_path", None),
         "video": ("video.db_dir", None),
+        "predict": ("predict.input", None),
     }
     out: dict[str, str] = {}
     for group, (path_key, pattern_key) in sources.items():
@@ -118,9 +121,11 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
     - ``vae`` hashes ``motion, augment, vae, body, seed, trainer``;
     - ``video`` hashes ``video, motion, model, body, seed, trainer`` (plus ``vae`` for MEVA) and
       the ``vae`` key when it builds on one;
-    - ``eval`` hashes ``eval`` and the ``video`` key (a post-filter change re-runs only eval).
+    - ``eval`` hashes ``eval`` and the ``video`` key (a post-filter change re-runs only eval);
+    - ``predict`` (``stage=predict`` only) hashes ``predict`` (the input by its content, not its
+      path), ``eval`` (windows, seams, post-filter) and the ``video`` key.
     """
-    target = "eval" if cfg.stage in ("all", "plan") else cfg.stage
+    target = {"all": "eval", "plan": "eval", "predict": "video"}.get(cfg.stage, cfg.stage)
     if target not in STAGE_CHAIN:
         raise ValueError(f"stage: expected one of {list(TARGETS)}, got {cfg.stage!r}")
     plans: dict[str, StagePlan] = {}
@@ -138,6 +143,19 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
         config = _subset(cfg, ["eval"])
         upstream = {"video": plans["video"].key}
         plans["eval"] = StagePlan("eval", stage_key("eval", config, upstream), config, upstream)
+    if cfg.stage == "predict":
+        if cfg.predict.get("input") is None:
+            raise ValueError(
+                "predict.input: give the path of a features .npz, a VIBE-format database or a "
+                "folder of OpenPose JSON files (docs/predict.md)"
+            )
+        from meva.video.predict_input import check_input_path
+
+        check_input_path(str(cfg.predict.input))
+        config = _subset(cfg, ["predict", "eval"])
+        upstream = {"video": plans["video"].key}
+        plans["predict"] = StagePlan("predict", stage_key("predict", config, upstream), config,
+                                     upstream)  # fmt: skip
     return list(plans.values())
 
 
@@ -196,6 +214,8 @@ def run(cfg: DictConfig) -> float | None:
     _log_plan(store, plans)
     if cfg.stage == "plan":
         return None
+    if cfg.stage == "predict":
+        return run_predict(cfg, store, plans)
     done: dict[str, Any] = {}
     statuses = {p.stage: store.artifact(p.stage, p.key).status for p in plans}
     first = _needed(plans, statuses, bool(cfg.force))
@@ -218,6 +238,34 @@ def run(cfg: DictConfig) -> float | None:
     log.info("Artifacts: %s", ", ".join(str(d.artifact.path) for d in done.values()))
     value = last.metrics.get("optimized_metric")
     return None if value is None else float(value)
+
+
+def run_predict(cfg: DictConfig, store: RunStore, plans: list[StagePlan]) -> None:
+    """``stage=predict``: the finished video artifact of ``plans`` on ``predict.input``, into the
+    ``predict`` artifact (reused when the model, the input's content and the options match)."""
+    from meva.export.predict_stage import run_predict_stage
+    from meva.training.video_model import MODEL_FILE
+
+    video, predict = plans[-2], plans[-1]
+    artifact = store.artifact("video", video.key)
+    if artifact.status is not Status.DONE:
+        raise ValueError(
+            f"stage=predict: the video model of this config (video {video.key}) is "
+            f"{artifact.status.value}; train it first with `python src/run.py stage=video` and "
+            "the same overrides (predict never trains)"
+        )
+    checkpoint = artifact.file(MODEL_FILE)
+
+    def compute(out: Any, resume: bool) -> dict:
+        return run_predict_stage(cfg, out.path, checkpoint, video.key)
+
+    result = run_stage(store, "predict", predict.key, predict.config, compute,
+                       force=bool(cfg.force), upstream=predict.upstream)  # fmt: skip
+    log.info("predict %s: %s", predict.key, result.outcome.value)
+    files = sorted(p.name for p in result.artifact.path.iterdir() if p.is_file())
+    log.info("Predictions of %s on %s: %s (%s)", video.key, cfg.predict.input,
+             result.artifact.path, ", ".join(files))  # fmt: skip
+    return None
 
 
 def follow_rank0(cfg: DictConfig, reason: str, wait_s: float = RANK0_WAIT_S) -> None:

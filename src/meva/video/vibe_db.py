@@ -44,6 +44,7 @@ __all__ = [
     "db_path",
     "db_sequences",
     "read_vibe_db",
+    "sequence_runs",
     "to_common14",
     "vibe_split",
 ]
@@ -296,6 +297,12 @@ def _runs(names: np.ndarray, path: Path) -> list[tuple[str, int, int]]:
             name = f"{name}#{seen[name]}"
         runs.append((name, a, b))
     return runs
+
+
+def sequence_runs(names: np.ndarray, path: str | Path) -> list[tuple[str, int, int]]:
+    """The sequences of a database: contiguous runs ``(name, start, stop)`` of equal
+    ``vid_name`` (a name reappearing after another video gets a ``#2`` suffix, logged)."""
+    return _runs(np.asarray(names), Path(path))
 
 
 def _valid(db: Mapping[str, np.ndarray], valid_key: str | None, path: Path) -> np.ndarray:

@@ -1,0 +1,240 @@
+"""``stage=predict``: run a trained video model on a user's sequence and export what it predicts.
+
+:func:`predict_person` runs one :class:`~meva.video.predict_input.PredictInput` through the model
+exactly as the ``eval`` stage does (:func:`meva.training.video_module.predict_sequence`: the
+protocol's windows and seams, all windows batched, sequences shorter than the window padded and
+cropped, the protocol's rotation post-filter), at the model's frame rate; an input at another
+rate is resampled to it and the stitched outputs are sampled back at the input's frames
+(linear on 6D pose, shape and camera, re-orthonormalised), so every output has one row per input
+frame. :func:`run_predict_stage` writes, per person (``<name>`` from the input):
+
+- ``<name>.npz`` (:data:`meva.export.prediction.NPZ_KEYS`, docs/predict.md);
+- ``<name>.bvh`` (:mod:`meva.export.bvh_export`), with ``predict.bvh``;
+- ``<name>_preview.gif`` / ``.mp4`` and ``<name>_montage.png`` (:mod:`meva.export.preview`), with
+  ``predict.preview``;
+- ``vibe_output.pkl`` for all people, with ``predict.vibe_pickle``;
+
+and returns the summary that becomes the artifact's ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+
+from meva.evaluation.protocol import Protocol
+from meva.export.bvh_export import write_smpl_bvh
+from meva.export.prediction import (
+    camera_frame_translation,
+    orig_camera,
+    vibe_output,
+    write_npz,
+    write_vibe_pickle,
+)
+from meva.export.preview import write_montage, write_preview
+from meva.geometry.body import build_body_model
+from meva.models.meva import MEVA
+from meva.models.projection import project_to_crop
+from meva.plain_config import plain
+from meva.training.video_model import load_video_model
+from meva.training.video_module import predict_sequence, sequence_outputs
+from meva.video.predict_input import PredictInput, read_predict_input, resample, sample_frames
+
+__all__ = ["model_fps", "predict_person", "run_predict_stage"]
+
+log = logging.getLogger(__name__)
+
+_STITCHED = ("pose_6d", "shape", "cam")
+
+
+def model_fps(cfg: DictConfig) -> float:
+    """The frame rate the video model was trained at: ``video.fps`` (the simulated benchmark),
+    else ``eval.fps``."""
+    return float(cfg.video.get("fps", cfg.eval.fps))
+
+
+def _model_features(model: Any, meta: Mapping[str, Any], inp: PredictInput) -> torch.Tensor:
+    """The input's features as the model reads them; errors name the expected size."""
+    dim = int(meta["feature_dim"])
+    if inp.features is None:
+        raise ValueError(
+            f"{inp.source}: 2D keypoints only, but this model reads {dim}-d image features; "
+            "keypoint input needs a model trained on keypoints, which this version does not "
+            "have yet — give a features .npz or a VIBE-format database"
+        )
+    if inp.features.shape[1] != dim:
+        raise ValueError(
+            f"{inp.source}: features are {inp.features.shape[1]}-d, but the model expects "
+            f"D={dim} (video.feature_dim of the experiment it was trained in)"
+        )
+    return torch.from_numpy(np.ascontiguousarray(inp.features, dtype=np.float32))
+
+
+def predict_person(
+    model: Any,
+    meta: Mapping[str, Any],
+    inp: PredictInput,
+    protocol: Protocol,
+    fps: float,
+    chunk_size: int,
+) -> dict[str, torch.Tensor]:
+    """:func:`sequence_outputs` of one input at its own frames (see the module docstring), plus
+    ``kp2d`` (T, 14, 2) the predicted joints projected into the crop."""
+    at_rate, _ = resample(inp, fps)
+    features = _model_features(model, meta, at_rate)
+    model.eval()
+    with torch.no_grad():
+        stitched = predict_sequence(
+            model, features, protocol.window, protocol.overlap, protocol.seam, chunk_size
+        )
+        if at_rate is not inp:  # back to the input's frames: model-rate position of each
+            back = np.arange(inp.num_frames) * fps / inp.fps
+            stitched = {
+                k: torch.from_numpy(sample_frames(stitched[k].numpy(), back)) for k in _STITCHED
+            }
+        post = protocol.make_post_filter() if protocol.post_filter != "none" else None
+        out = sequence_outputs(model.body, stitched, post)
+        out["kp2d"] = project_to_crop(out["joints3d"], out["cam"])
+    return out
+
+
+def _arrays(
+    inp: PredictInput,
+    out: Mapping[str, torch.Tensor],
+    model_key: str,
+    model_name: str,
+    focal_px: float | None,
+) -> dict[str, Any]:
+    cam = out["cam"].numpy().astype(np.float32)
+    return {
+        "pose": out["pose_aa"].reshape(-1, 72).numpy().astype(np.float32),
+        "betas": out["shape"].numpy().astype(np.float32),
+        "joints3d": out["joints3d_smpl24"].numpy().astype(np.float32),
+        "joints3d_common14": out["joints3d"].numpy().astype(np.float32),
+        "pred_cam": cam,
+        "orig_cam": orig_camera(cam, inp.bboxes, inp.image_size),
+        "transl": camera_frame_translation(cam, inp.bboxes, inp.image_size, focal_px),
+        "bboxes": None if inp.bboxes is None else inp.bboxes.astype(np.float32),
+        "keypoints": None if inp.keypoints is None else inp.keypoints.astype(np.float32),
+        "filled": inp.filled.astype(bool),
+        "frame_ids": inp.frame_ids.astype(np.int64),
+        "fps": np.float64(inp.fps),
+        "model_key": np.str_(model_key),
+        "model": np.str_(model_name),
+    }
+
+
+def _bvh(
+    path: Path, body: Any, out: Mapping[str, torch.Tensor], transl: np.ndarray, fps: float
+) -> None:
+    """The BVH of one person: the skeleton shaped by the sequence's mean betas."""
+    betas = out["shape"].mean(dim=0)
+    rest = body.rest_joints(betas).numpy()
+    headtop = body.common14(torch.eye(3).expand(24, 3, 3), betas)[13].numpy()
+    write_smpl_bvh(path, out["rotmat"].numpy(), rest, transl, fps, headtop)
+
+
+def run_predict_stage(
+    cfg: DictConfig, out_dir: str | Path, video_checkpoint: str | Path, video_key: str
+) -> dict[str, Any]:
+    """Predict on ``cfg.predict.input`` with ``video_checkpoint`` (a video artifact's
+    ``model.pt``) and write the outputs into ``out_dir`` (module docstring)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    p = cfg.predict
+    started = time.perf_counter()
+    body_cfg = plain(cfg.body)
+    model, meta = load_video_model(video_checkpoint, build_body_model(**body_cfg))
+    if meta["body"] != body_cfg:
+        raise ValueError(
+            f"video model {video_checkpoint} was trained with body {meta['body']}, "
+            f"the config has body {body_cfg}; predict with the training body"
+        )
+    protocol = Protocol.from_mapping(plain(cfg.eval))
+    if isinstance(model, MEVA) and protocol.window > model.vae.window:
+        raise ValueError(
+            f"eval.window={protocol.window} is longer than the model's VAE window "
+            f"W={model.vae.window}"
+        )
+    fps = model_fps(cfg)
+    inputs = read_predict_input(
+        p.input,
+        fps=p.fps,
+        keypoint_format=p.keypoint_format,
+        max_gap=int(p.max_gap),
+        bbox_scale=float(p.bbox_scale),
+    )
+    chunk = int(meta["model"]["training"]["eval_chunk_size"])
+    people: dict[str, Any] = {}
+    vibe: dict[int, Any] = {}
+    for pid, inp in enumerate(inputs):
+        if not inp.fps_given:
+            log.warning(
+                "%s: no frame rate in the input; assuming the model's %g fps (set "
+                "predict.fps=... if it differs)",
+                inp.source,
+                fps,
+            )
+        elif abs(inp.fps - fps) > 1e-6 * fps:
+            log.info(
+                "%s: %g fps, the model was trained at %g fps: resampling", inp.source, inp.fps, fps
+            )
+        t0 = time.perf_counter()
+        out = predict_person(model, meta, inp, protocol, fps, chunk)
+        seconds = time.perf_counter() - t0
+        arrays = _arrays(inp, out, video_key, meta["model"]["name"], p.focal_length_px)
+        files = [f"{inp.name}.npz"]
+        write_npz(out_dir / files[0], arrays)
+        if p.bvh:
+            files.append(f"{inp.name}.bvh")
+            _bvh(out_dir / files[-1], model.body, out, arrays["transl"], inp.fps)
+        if p.preview:
+            cam_joints = arrays["joints3d"] + arrays["transl"][:, None]
+            kp2d = out["kp2d"].numpy()
+            preview = write_preview(
+                out_dir / f"{inp.name}_preview",
+                cam_joints,
+                kp2d,
+                arrays["keypoints"],
+                inp.fps,
+                int(p.preview_max_frames),
+            )
+            montage = write_montage(
+                out_dir / f"{inp.name}_montage.png", cam_joints, kp2d, arrays["keypoints"]
+            )
+            files += [preview.name, montage.name]
+        if p.vibe_pickle:
+            verts = model.body(out["rotmat"], out["shape"]).vertices.numpy().astype(np.float32)
+            vibe[pid] = vibe_output(arrays, verts)
+        people[inp.name] = {
+            "frames": inp.num_frames,
+            "fps": inp.fps,
+            "seconds": seconds,
+            "filled_frames": int(inp.filled.sum()),
+            "files": files,
+        }
+        log.info(
+            "%s: %d frames in %.2f s (%.0f frames/s) → %s",
+            inp.name,
+            inp.num_frames,
+            seconds,
+            inp.num_frames / max(seconds, 1e-9),
+            ", ".join(files),
+        )
+    if vibe:
+        write_vibe_pickle(out_dir / "vibe_output.pkl", vibe)
+    return {
+        "model_key": video_key,
+        "model": meta["model"]["name"],
+        "model_fps": fps,
+        "people": people,
+        "protocol": protocol.card(),
+        "seconds": time.perf_counter() - started,
+    }

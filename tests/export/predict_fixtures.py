@@ -1,0 +1,69 @@
+"""A finished ``video`` artifact without training (CI sizes, seeded random weights), for the
+predict tests: stage=predict only needs a model.pt under the key the pipeline plans."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+
+from meva import pipeline
+from meva.geometry.body import build_body_model
+from meva.models.vae import MotionVAE
+from meva.plain_config import plain
+from meva.store import RunStore, run_stage
+from meva.training.video_model import MODEL_FILE, build_video_model, save_video_model
+
+CONF = Path(__file__).resolve().parents[2] / "conf"
+
+
+def predict_cfg(root: Path, *overrides: str) -> DictConfig:
+    """The CI experiment with its run store under ``root``, ``stage=predict``."""
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        return compose(
+            "config",
+            overrides=[
+                "experiment=ci",
+                "trainer=ci",
+                "stage=predict",
+                f"paths.root_dir={root}",
+                *overrides,
+            ],
+        )
+
+
+def make_video_artifact(cfg: DictConfig, seed: int = 0) -> tuple[str, Path]:
+    """Write a random-weight model.pt as the finished video artifact ``cfg`` plans; returns its
+    key and the model file."""
+    plan = next(p for p in pipeline.plan_stages(cfg) if p.stage == "video")
+    torch.manual_seed(seed)
+    body = build_body_model(**plain(cfg.body))
+    vae_cfg = dict(plain(cfg.vae.model)) if cfg.model.name == "meva" else None
+    vae = MotionVAE(**vae_cfg) if vae_cfg is not None else None
+    model = build_video_model(plain(cfg.model), int(cfg.video.feature_dim), body, vae)
+    model.set_mean_parameters(torch.zeros(10), torch.tensor([0.9, 0.0, 0.1]))
+
+    def save(artifact, resume: bool) -> dict:
+        save_video_model(
+            artifact.path / MODEL_FILE,
+            model,
+            plain(cfg.model),
+            vae_cfg,
+            plain(cfg.body),
+            int(cfg.video.feature_dim),
+            "random",
+            {"pa_mpjpe": 0.0},
+        )
+        return {"checkpoint": MODEL_FILE}
+
+    result = run_stage(
+        RunStore(Path(cfg.paths.runs_dir)),
+        "video",
+        plan.key,
+        plan.config,
+        save,
+        upstream=plan.upstream,
+    )
+    return plan.key, result.artifact.path / MODEL_FILE

@@ -12,6 +12,9 @@ keypoint_format: auto
 max_gap: 10
 # Side of the square crop box around the keypoints / a database's bbox (VIBE: 1.2).
 bbox_scale: 1.2
+# Image size [W, H] in pixels when the input does not say (OpenPose JSON, VIBE databases); needed
+# for orig_cam and the image-camera transl. null = unknown.
+image_size: null
 # Focal length (pixels) of the image camera that `transl` and the BVH root translation assume;
 # null = the image diagonal. Without boxes and image size: the crop camera (5000 px on 224).
 focal_length_px: null

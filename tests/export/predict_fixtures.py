@@ -15,6 +15,7 @@ from meva.models.vae import MotionVAE
 from meva.plain_config import plain
 from meva.store import RunStore, run_stage
 from meva.training.video_model import MODEL_FILE, build_video_model, save_video_model
+from meva.video.keypoint_features import KEYPOINT_FEATURE_DIM
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
@@ -42,7 +43,9 @@ def make_video_artifact(cfg: DictConfig, seed: int = 0) -> tuple[str, Path]:
     body = build_body_model(**plain(cfg.body))
     vae_cfg = dict(plain(cfg.vae.model)) if cfg.model.name == "meva" else None
     vae = MotionVAE(**vae_cfg) if vae_cfg is not None else None
-    model = build_video_model(plain(cfg.model), int(cfg.video.feature_dim), body, vae)
+    keypoints = cfg.video.get("features", "backbone") == "keypoints"
+    dim = KEYPOINT_FEATURE_DIM if keypoints else int(cfg.video.feature_dim)
+    model = build_video_model(plain(cfg.model), dim, body, vae)
     model.set_mean_parameters(torch.zeros(10), torch.tensor([0.9, 0.0, 0.1]))
 
     def save(artifact, resume: bool) -> dict:
@@ -52,7 +55,7 @@ def make_video_artifact(cfg: DictConfig, seed: int = 0) -> tuple[str, Path]:
             plain(cfg.model),
             vae_cfg,
             plain(cfg.body),
-            int(cfg.video.feature_dim),
+            dim,
             "random",
             {"pa_mpjpe": 0.0},
         )

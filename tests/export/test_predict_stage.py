@@ -193,7 +193,9 @@ def test_keypoint_input_is_refused_by_a_feature_model(root: Path, video) -> None
             json.dumps({"people": [{"pose_keypoints_2d": person.reshape(-1).tolist()}]})
         )
     cfg = predict_cfg(root, f"predict.input={folder}")
-    with pytest.raises(ValueError, match="2D keypoints only, but this model reads 16-d"):
+    with pytest.raises(
+        ValueError, match="2D keypoints only, but this model reads 16-d image features; use a model"
+    ):
         pipeline.run(cfg)
 
 
@@ -204,3 +206,44 @@ def test_predict_needs_a_trained_model_and_an_input(tmp_path: Path) -> None:
         pipeline.run(cfg)
     with pytest.raises(ValueError, match=r"predict\.input: give the path"):
         pipeline.plan_stages(predict_cfg(tmp_path))
+
+
+def test_a_keypoint_model_predicts_on_openpose_json_and_reports_its_reprojection(
+    root: Path,
+) -> None:
+    folder = root / "openpose_kp"
+    folder.mkdir(exist_ok=True)
+    rng = np.random.default_rng(1)
+    base = np.zeros((25, 3))
+    base[:, 0] = 500 + rng.uniform(-60, 60, 25)
+    base[:, 1] = 800 + rng.uniform(-200, 200, 25)
+    base[:, 2] = 0.7
+    for t in range(12):
+        person = base + np.array([t * 2.0, 0.0, 0.0])
+        (folder / f"f_{t:04d}_keypoints.json").write_text(
+            json.dumps({"people": [{"pose_keypoints_2d": person.reshape(-1).tolist()}]})
+        )
+    overrides = (
+        "+video.features=keypoints",
+        f"predict.input={folder}",
+        "predict.fps=60",
+        "predict.image_size=[1088,1920]",
+        "predict.preview=false",
+    )
+    cfg = predict_cfg(root, *overrides)
+    make_video_artifact(cfg)
+    pipeline.run(cfg)
+    artifact = _artifact(root, cfg)
+    out = np.load(artifact / "openpose_kp.npz")
+    assert out["pose"].shape == (12, 72) and out["keypoints"].shape == (12, 14, 3)
+    assert np.isfinite(out["orig_cam"]).all()  # boxes from the keypoints, size from the config
+    person = json.loads((artifact / "metrics.json").read_text())["people"]["openpose_kp"]
+    assert person["reprojection_px_median"] > 0
+    side = out["bboxes"][:, 2].mean()
+    assert person["reprojection_box_median"] == pytest.approx(
+        person["reprojection_px_median"] / side, rel=0.05
+    )
+    # A features file has no keypoints for it.
+    cfg = predict_cfg(root, "+video.features=keypoints", f"predict.input={root}/clip60.npz")
+    with pytest.raises(ValueError, match=r"this model reads 2D keypoints"):
+        pipeline.run(cfg)

@@ -19,6 +19,7 @@ and returns the summary that becomes the artifact's ``metrics.json``.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections.abc import Mapping
@@ -45,6 +46,7 @@ from meva.models.projection import project_to_crop
 from meva.plain_config import plain
 from meva.training.video_model import load_video_model
 from meva.training.video_module import predict_sequence, sequence_outputs
+from meva.video.keypoint_features import keypoint_vector
 from meva.video.predict_input import PredictInput, read_predict_input, resample, sample_frames
 
 __all__ = ["model_fps", "predict_person", "run_predict_stage"]
@@ -60,14 +62,23 @@ def model_fps(cfg: DictConfig) -> float:
     return float(cfg.video.get("fps", cfg.eval.fps))
 
 
-def _model_features(model: Any, meta: Mapping[str, Any], inp: PredictInput) -> torch.Tensor:
-    """The input's features as the model reads them; errors name the expected size."""
+def _model_features(meta: Mapping[str, Any], inp: PredictInput, kind: str) -> torch.Tensor:
+    """The input as the model reads it (``kind``: ``video.features`` of the model's experiment,
+    image features or keypoints); errors name what the model expects."""
     dim = int(meta["feature_dim"])
+    if kind == "keypoints":
+        keypoints = inp.crop_keypoints()
+        if keypoints is None:
+            raise ValueError(
+                f"{inp.source}: this model reads 2D keypoints (+video.features=keypoints), but "
+                "the input has no keypoints with boxes; give a folder of OpenPose JSON files "
+                "or an npz with 'keypoints' and 'bboxes'"
+            )
+        return torch.from_numpy(keypoint_vector(keypoints))
     if inp.features is None:
         raise ValueError(
             f"{inp.source}: 2D keypoints only, but this model reads {dim}-d image features; "
-            "keypoint input needs a model trained on keypoints, which this version does not "
-            "have yet — give a features .npz or a VIBE-format database"
+            "use a model trained on keypoints (+video.features=keypoints, docs/predict.md)"
         )
     if inp.features.shape[1] != dim:
         raise ValueError(
@@ -84,11 +95,12 @@ def predict_person(
     protocol: Protocol,
     fps: float,
     chunk_size: int,
+    kind: str = "backbone",
 ) -> dict[str, torch.Tensor]:
     """:func:`sequence_outputs` of one input at its own frames (see the module docstring), plus
     ``kp2d`` (T, 14, 2) the predicted joints projected into the crop."""
     at_rate, _ = resample(inp, fps)
-    features = _model_features(model, meta, at_rate)
+    features = _model_features(meta, at_rate, kind)
     model.eval()
     with torch.no_grad():
         stitched = predict_sequence(
@@ -128,6 +140,25 @@ def _arrays(
         "fps": np.float64(inp.fps),
         "model_key": np.str_(model_key),
         "model": np.str_(model_name),
+    }
+
+
+def reprojection_error(inp: PredictInput, kp2d: np.ndarray) -> dict[str, float]:
+    """Median distance between the predicted common-14 joints projected into the image
+    (``kp2d`` (T, 14, 2) crop coordinates through the boxes) and the input's detected keypoints
+    (confidence > 0, frames not filled), in pixels and as a fraction of the box side; {} when
+    the input has no keypoints."""
+    if inp.keypoints is None or inp.bboxes is None:
+        return {}
+    side = np.maximum(inp.bboxes[:, 2], inp.bboxes[:, 3])
+    pixels = inp.bboxes[:, None, :2] + kp2d * side[:, None, None] / 2
+    seen = (inp.keypoints[..., 2] > 0) & ~inp.filled[:, None]
+    dist = np.linalg.norm(pixels - inp.keypoints[..., :2], axis=-1)
+    if not seen.any():
+        return {}
+    return {
+        "reprojection_px_median": float(np.median(dist[seen])),
+        "reprojection_box_median": float(np.median((dist / side[:, None])[seen])),
     }
 
 
@@ -172,9 +203,12 @@ def run_predict_stage(
         bbox_scale=float(p.bbox_scale),
     )
     chunk = int(meta["model"]["training"]["eval_chunk_size"])
+    kind = str(cfg.video.get("features", "backbone"))
     people: dict[str, Any] = {}
     vibe: dict[int, Any] = {}
     for pid, inp in enumerate(inputs):
+        if inp.image_size is None and p.image_size is not None:
+            inp = dataclasses.replace(inp, image_size=(int(p.image_size[0]), int(p.image_size[1])))
         if not inp.fps_given:
             log.warning(
                 "%s: no frame rate in the input; assuming the model's %g fps (set "
@@ -187,7 +221,7 @@ def run_predict_stage(
                 "%s: %g fps, the model was trained at %g fps: resampling", inp.source, inp.fps, fps
             )
         t0 = time.perf_counter()
-        out = predict_person(model, meta, inp, protocol, fps, chunk)
+        out = predict_person(model, meta, inp, protocol, fps, chunk, kind)
         seconds = time.perf_counter() - t0
         arrays = _arrays(inp, out, video_key, meta["model"]["name"], p.focal_length_px)
         files = [f"{inp.name}.npz"]
@@ -219,7 +253,17 @@ def run_predict_stage(
             "seconds": seconds,
             "filled_frames": int(inp.filled.sum()),
             "files": files,
+            **reprojection_error(inp, out["kp2d"].numpy()),
         }
+        if "reprojection_px_median" in people[inp.name]:
+            r = people[inp.name]
+            log.info(
+                "%s: median reprojection error of the common-14 joints against the input "
+                "keypoints: %.1f px = %.3f of the box side",
+                inp.name,
+                r["reprojection_px_median"],
+                r["reprojection_box_median"],
+            )
         log.info(
             "%s: %d frames in %.2f s (%.0f frames/s) → %s",
             inp.name,

@@ -9,6 +9,7 @@ from __future__ import annotations
 from omegaconf import DictConfig
 
 from meva.video.dataset import VideoDatasetPart
+from meva.video.keypoint_features import FEATURE_KINDS, keypoint_parts
 from meva.video.synthetic import synthetic_video
 from meva.video.vibe_db import vibe_split
 
@@ -19,11 +20,18 @@ def video_split(cfg: DictConfig, split: str) -> dict[str, VideoDatasetPart]:
     """The datasets of ``split`` for a composed root config, by ``cfg.video.name``.
 
     ``synthetic`` films ``cfg.motion``'s corpus (generated once, cached under
-    ``cfg.paths.cache_dir``); ``vibe_db`` reads the databases under ``cfg.video.db_dir``.
+    ``cfg.paths.cache_dir``); ``vibe_db`` reads the databases under ``cfg.video.db_dir``. With
+    ``+video.features=keypoints`` every sequence's features are its 2D keypoints
+    (:mod:`meva.video.keypoint_features`); the default, ``backbone``, keeps the image features.
     """
     name = cfg.video.name
+    kind = cfg.video.get("features", "backbone")
+    if kind not in FEATURE_KINDS:
+        raise ValueError(f"video.features: expected one of {list(FEATURE_KINDS)}, got {kind!r}")
     if name == "synthetic":
-        return synthetic_video(cfg).split(split)
-    if name == "vibe_db":
-        return vibe_split(cfg.video, split)
-    raise ValueError(f"video.name: expected 'synthetic' or 'vibe_db', got {name!r}")
+        parts = synthetic_video(cfg).split(split)
+    elif name == "vibe_db":
+        parts = vibe_split(cfg.video, split)
+    else:
+        raise ValueError(f"video.name: expected 'synthetic' or 'vibe_db', got {name!r}")
+    return keypoint_parts(parts, int(cfg.video.get("seed", 0))) if kind == "keypoints" else parts

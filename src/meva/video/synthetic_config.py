@@ -179,6 +179,8 @@ class SyntheticVideoConfig:
         """Build from the config group; unknown or missing keys raise TypeError."""
         d = dict(plain(cfg))
         d = dict(d)
+        # What the models read (meva.video.sources): the benchmark films the same either way.
+        d.pop("features", None)
         name = d.pop("name", "synthetic")
         if name != "synthetic":
             raise ValueError(f"video.name: expected 'synthetic', got {name!r}")

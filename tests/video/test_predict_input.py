@@ -59,7 +59,7 @@ def test_each_openpose_set_is_recognised_and_mapped_to_common14_by_name(
     lwrist = track.keypoints[0, COMMON14_NAMES.index("lwrist")]
     np.testing.assert_allclose(lwrist[:2], [528, 500])
     neck = track.keypoints[0, COMMON14_NAMES.index("neck"), :2]
-    np.testing.assert_allclose(neck, [500, 440] if fmt == "body25b" else [500, 450])
+    np.testing.assert_allclose(neck, [500, 450])  # BODY_25B: the shoulders' midpoint
     headtop = track.keypoints[0, COMMON14_NAMES.index("headtop")]
     assert (headtop[2] > 0) == (fmt == "body25b")  # only BODY_25B has a head top
     np.testing.assert_array_equal(track.frame_ids, np.arange(4))

@@ -5,8 +5,9 @@ OpenPose writes ``<name>_<frame>_keypoints.json`` (or any name sorting in frame 
 not detected). The joint set is told apart by the keypoint count: 18 is COCO-18, 25 is BODY_25
 or BODY_25B — the two 25-point sets are separated by where joint 8 lies (BODY_25's ``MidHip`` is
 the midpoint of its hips, joints 9 and 12; BODY_25B's joint 8 is the right elbow), or named with
-``keypoint_format``. Joints map to common-14 by name (:data:`OPENPOSE_NAMES`); a common joint the
-set lacks (the head top of BODY_25 and COCO-18) gets confidence 0.
+``keypoint_format``. Joints map to common-14 by name (:data:`OPENPOSE_NAMES`; BODY_25B's neck is
+its shoulders' midpoint, BODY_25's definition); a common joint the set lacks (the head top of
+BODY_25 and COCO-18) gets confidence 0.
 
 Repairs, each logged: with several people in a frame the **largest track** is kept (people are
 linked frame to frame by the nearest box centre; the track covering the most box area wins);
@@ -113,7 +114,9 @@ OPENPOSE_NAMES: dict[str, tuple[str, ...]] = {
     "coco18": _COCO18,
 }
 
-# Common-14 name → OpenPose name (the neck is BODY_25B's UpperNeck where it has one).
+# Common-14 name → OpenPose name. BODY_25B has no base-of-neck joint (its UpperNeck sits under
+# the chin): its neck is the midpoint of the shoulders, which is how BODY_25 / COCO's Neck is
+# defined and where the common-14 neck (SMPL's neck joint) lies.
 _TO_COMMON = {
     "rankle": "RAnkle",
     "rknee": "RKnee",
@@ -130,7 +133,6 @@ _TO_COMMON = {
     "neck": "Neck",
     "headtop": "HeadTop",
 }
-_NECK_ALIASES = ("UpperNeck", "Neck")
 # BODY_25 if joint 8 lies within this fraction of the keypoints' extent from the hips' midpoint
 # (median over frames); BODY_25B's joint 8, the right elbow, is far from it.
 _MIDHIP_TOLERANCE = 0.1
@@ -176,15 +178,22 @@ def detect_format(joints: np.ndarray, where: str) -> str:
 
 
 def to_common14(joints: np.ndarray, fmt: str) -> np.ndarray:
-    """Detections (..., J, 3) in OpenPose set ``fmt`` → common-14 (..., 14, 3) by name; a joint
-    the set lacks is zero (confidence 0)."""
+    """Detections (..., J, 3) in OpenPose set ``fmt`` → common-14 (..., 14, 3) by name (the neck
+    of a set without one: the shoulders' midpoint); a joint the set lacks is zero (confidence 0)."""
     names = OPENPOSE_NAMES[fmt]
     out = np.zeros((*joints.shape[:-2], len(COMMON14_NAMES), 3), dtype=np.float64)
     for k, common in enumerate(COMMON14_NAMES):
-        wanted = _NECK_ALIASES if common == "neck" else (_TO_COMMON[common],)
-        source = next((n for n in wanted if n in names), None)
-        if source is not None:
+        source = _TO_COMMON[common]
+        if source in names:
             out[..., k, :] = joints[..., names.index(source), :]
+    if "Neck" not in names:
+        left, right = (
+            joints[..., names.index("LShoulder"), :],
+            joints[..., names.index("RShoulder"), :],
+        )
+        neck = out[..., COMMON14_NAMES.index("neck"), :]
+        neck[..., :2] = (left[..., :2] + right[..., :2]) / 2
+        neck[..., 2] = np.minimum(left[..., 2], right[..., 2])
     return out
 
 

@@ -12,7 +12,9 @@ from meva.third_party_notices import silence_third_party_notices
 
 def test_only_the_named_notices_are_silenced(caplog: pytest.LogCaptureFixture) -> None:
     logger = logging.getLogger("lightning.pytorch.utilities.rank_zero")
-    before = list(logger.filters)
+    # Importing src/report.py (tests/report) already installed the filter in this process.
+    before = [f for f in logger.filters if getattr(f, "__name__", "") != "_not_a_tip"]
+    logger.filters[:] = before
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         silence_third_party_notices()

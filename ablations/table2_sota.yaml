@@ -73,3 +73,13 @@ rows:
       3DPW: {mpjpe: 86.9, pa_mpjpe: 54.7, accel_error: 11.6}
       MPI-INF-3DHP: {mpjpe: 96.4, pa_mpjpe: 65.4, accel_error: 11.1}
       H3.6M: {mpjpe: 76.0, pa_mpjpe: 53.2, accel_error: 15.3}
+  # Our own rows (issue #18): the same models reading the benchmark's detector-like 2D keypoints
+  # instead of the backbone's image features (meva.video.keypoint_features, docs/predict.md).
+  - id: vibe_keypoints
+    label: VIBE on 2D keypoints (ours)
+    in_paper: false
+    overrides: ["+ablation=vibe", "+video.features=keypoints"]
+  - id: meva_keypoints
+    label: MEVA on 2D keypoints (ours)
+    in_paper: false
+    overrides: ["+video.features=keypoints"]

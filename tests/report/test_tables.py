@@ -251,4 +251,5 @@ def test_regenerating_from_the_same_store_gives_the_same_files(composer, tmp_pat
     index = texts[tmp_path / "reports" / "README.md"]
     assert "| Table 4 — ablation of MEVA | [table4_meva_ablation.md](table4_meva_ablation.md) · " \
            "[csv](table4_meva_ablation.csv) | 3/3 rows done |" in index  # fmt: skip
-    assert "| 1/2 rows done (not run) |" in index  # Table 2: MEVA done, VIBE not run
+    # Table 2: MEVA done; VIBE and the two keypoint rows (VIBE, MEVA) not run.
+    assert "| 1/4 rows done (not run) |" in index

@@ -12,6 +12,7 @@ from omegaconf import DictConfig
 from meva import pipeline
 from meva.geometry.body import build_body_model
 from meva.models.vae import MotionVAE
+from meva.models.vibe import VIBE
 from meva.plain_config import plain
 from meva.store import RunStore, run_stage
 from meva.training.video_model import MODEL_FILE, build_video_model, save_video_model
@@ -46,7 +47,10 @@ def make_video_artifact(cfg: DictConfig, seed: int = 0) -> tuple[str, Path]:
     keypoints = cfg.video.get("features", "backbone") == "keypoints"
     dim = KEYPOINT_FEATURE_DIM if keypoints else int(cfg.video.feature_dim)
     model = build_video_model(plain(cfg.model), dim, body, vae)
-    model.set_mean_parameters(torch.zeros(10), torch.tensor([0.9, 0.0, 0.1]))
+    mean = (torch.zeros(10), torch.tensor([0.9, 0.0, 0.1]))
+    if isinstance(model, VIBE):  # VIBE starts its regressor from a mean pose: the rest pose
+        mean = (*mean, torch.eye(3)[:, :2].T.reshape(-1).repeat(24))
+    model.set_mean_parameters(*mean)
 
     def save(artifact, resume: bool) -> dict:
         save_video_model(

@@ -247,3 +247,33 @@ def test_a_keypoint_model_predicts_on_openpose_json_and_reports_its_reprojection
     cfg = predict_cfg(root, "+video.features=keypoints", f"predict.input={root}/clip60.npz")
     with pytest.raises(ValueError, match=r"this model reads 2D keypoints"):
         pipeline.run(cfg)
+
+
+POSE2SIM = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "video"
+POSE2SIM = POSE2SIM / "pose2sim_single_person" / "cam03_json"
+
+
+@pytest.mark.data
+@pytest.mark.skipif(not POSE2SIM.is_dir(), reason=f"needs the Pose2Sim clip at {POSE2SIM}")
+def test_the_real_pose2sim_clip_gives_every_output(root: Path) -> None:
+    overrides = (
+        "+ablation=vibe",
+        "+video.features=keypoints",
+        f"predict.input={POSE2SIM}",
+        "predict.fps=60",
+        "predict.image_size=[1088,1920]",
+        "predict.vibe_pickle=true",
+        "predict.preview_max_frames=20",
+    )
+    cfg = predict_cfg(root, *overrides)
+    make_video_artifact(cfg)
+    pipeline.run(cfg)
+    folder = _artifact(root, cfg)
+    out = np.load(folder / "cam03_json.npz")
+    assert out["pose"].shape == (100, 72) and float(out["fps"]) == 60.0
+    assert np.isfinite(out["orig_cam"]).all() and not out["filled"].any()
+    assert read_bvh(folder / "cam03_json.bvh").fps == 60.0
+    for name in ("cam03_json_preview.gif", "cam03_json_montage.png", "vibe_output.pkl"):
+        assert (folder / name).stat().st_size > 0
+    person = json.loads((folder / "metrics.json").read_text())["people"]["cam03_json"]
+    assert person["frames"] == 100 and person["reprojection_px_median"] > 0

@@ -172,15 +172,76 @@ def _bvh(
     write_smpl_bvh(path, out["rotmat"].numpy(), rest, transl, fps, headtop)
 
 
-def run_predict_stage(
-    cfg: DictConfig, out_dir: str | Path, video_checkpoint: str | Path, video_key: str
-) -> dict[str, Any]:
-    """Predict on ``cfg.predict.input`` with ``video_checkpoint`` (a video artifact's
-    ``model.pt``) and write the outputs into ``out_dir`` (module docstring)."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    p = cfg.predict
-    started = time.perf_counter()
+def _prepared(inp: PredictInput, image_size: Any, fps: float) -> PredictInput:
+    """``inp`` with ``predict.image_size`` where it has none; logs what the frame rate does."""
+    if inp.image_size is None and image_size is not None:
+        inp = dataclasses.replace(inp, image_size=(int(image_size[0]), int(image_size[1])))
+    if not inp.fps_given:
+        log.warning(
+            "%s: no frame rate in the input; assuming the model's %g fps (set "
+            "predict.fps=... if it differs)",
+            inp.source,
+            fps,
+        )
+    elif abs(inp.fps - fps) > 1e-6 * fps:
+        log.info(
+            "%s: %g fps, the model was trained at %g fps: resampling", inp.source, inp.fps, fps
+        )
+    return inp
+
+
+def _export_person(
+    out_dir: Path,
+    p: DictConfig,
+    body: Any,
+    inp: PredictInput,
+    out: Mapping[str, torch.Tensor],
+    arrays: Mapping[str, Any],
+) -> list[str]:
+    """Write one person's ``.npz`` and, as ``predict.*`` asks, BVH, preview and montage; returns
+    the file names."""
+    files = [f"{inp.name}.npz"]
+    write_npz(out_dir / files[0], arrays)
+    if p.bvh:
+        files.append(f"{inp.name}.bvh")
+        _bvh(out_dir / files[-1], body, out, arrays["transl"], inp.fps)
+    if p.preview:
+        cam_joints = arrays["joints3d"] + arrays["transl"][:, None]
+        kp2d, keypoints = out["kp2d"].numpy(), arrays["keypoints"]
+        preview = write_preview(
+            out_dir / f"{inp.name}_preview",
+            cam_joints,
+            kp2d,
+            keypoints,
+            inp.fps,
+            int(p.preview_max_frames),
+        )
+        montage = write_montage(out_dir / f"{inp.name}_montage.png", cam_joints, kp2d, keypoints)
+        files += [preview.name, montage.name]
+    return files
+
+
+def _log_person(name: str, summary: Mapping[str, Any]) -> None:
+    if "reprojection_px_median" in summary:
+        log.info(
+            "%s: median reprojection error of the common-14 joints against the input "
+            "keypoints: %.1f px = %.3f of the box side",
+            name,
+            summary["reprojection_px_median"],
+            summary["reprojection_box_median"],
+        )
+    log.info(
+        "%s: %d frames in %.2f s (%.0f frames/s) → %s",
+        name,
+        summary["frames"],
+        summary["seconds"],
+        summary["frames"] / max(summary["seconds"], 1e-9),
+        ", ".join(summary["files"]),
+    )
+
+
+def _load_model(cfg: DictConfig, video_checkpoint: str | Path) -> tuple[Any, dict[str, Any]]:
+    """The video model, checked against the config's body and evaluation window."""
     body_cfg = plain(cfg.body)
     model, meta = load_video_model(video_checkpoint, build_body_model(**body_cfg))
     if meta["body"] != body_cfg:
@@ -188,13 +249,25 @@ def run_predict_stage(
             f"video model {video_checkpoint} was trained with body {meta['body']}, "
             f"the config has body {body_cfg}; predict with the training body"
         )
-    protocol = Protocol.from_mapping(plain(cfg.eval))
-    if isinstance(model, MEVA) and protocol.window > model.vae.window:
+    window = int(cfg.eval.window)
+    if isinstance(model, MEVA) and window > model.vae.window:
         raise ValueError(
-            f"eval.window={protocol.window} is longer than the model's VAE window "
-            f"W={model.vae.window}"
+            f"eval.window={window} is longer than the model's VAE window W={model.vae.window}"
         )
-    fps = model_fps(cfg)
+    return model, meta
+
+
+def run_predict_stage(
+    cfg: DictConfig, out_dir: str | Path, video_checkpoint: str | Path, video_key: str
+) -> dict[str, Any]:
+    """Predict on ``cfg.predict.input`` with ``video_checkpoint`` (a video artifact's
+    ``model.pt``) and write the outputs into ``out_dir`` (module docstring)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    p, started = cfg.predict, time.perf_counter()
+    model, meta = _load_model(cfg, video_checkpoint)
+    protocol = Protocol.from_mapping(plain(cfg.eval))
+    fps, kind = model_fps(cfg), str(cfg.video.get("features", "backbone"))
     inputs = read_predict_input(
         p.input,
         fps=p.fps,
@@ -203,47 +276,15 @@ def run_predict_stage(
         bbox_scale=float(p.bbox_scale),
     )
     chunk = int(meta["model"]["training"]["eval_chunk_size"])
-    kind = str(cfg.video.get("features", "backbone"))
     people: dict[str, Any] = {}
     vibe: dict[int, Any] = {}
     for pid, inp in enumerate(inputs):
-        if inp.image_size is None and p.image_size is not None:
-            inp = dataclasses.replace(inp, image_size=(int(p.image_size[0]), int(p.image_size[1])))
-        if not inp.fps_given:
-            log.warning(
-                "%s: no frame rate in the input; assuming the model's %g fps (set "
-                "predict.fps=... if it differs)",
-                inp.source,
-                fps,
-            )
-        elif abs(inp.fps - fps) > 1e-6 * fps:
-            log.info(
-                "%s: %g fps, the model was trained at %g fps: resampling", inp.source, inp.fps, fps
-            )
+        inp = _prepared(inp, p.image_size, fps)
         t0 = time.perf_counter()
         out = predict_person(model, meta, inp, protocol, fps, chunk, kind)
         seconds = time.perf_counter() - t0
         arrays = _arrays(inp, out, video_key, meta["model"]["name"], p.focal_length_px)
-        files = [f"{inp.name}.npz"]
-        write_npz(out_dir / files[0], arrays)
-        if p.bvh:
-            files.append(f"{inp.name}.bvh")
-            _bvh(out_dir / files[-1], model.body, out, arrays["transl"], inp.fps)
-        if p.preview:
-            cam_joints = arrays["joints3d"] + arrays["transl"][:, None]
-            kp2d = out["kp2d"].numpy()
-            preview = write_preview(
-                out_dir / f"{inp.name}_preview",
-                cam_joints,
-                kp2d,
-                arrays["keypoints"],
-                inp.fps,
-                int(p.preview_max_frames),
-            )
-            montage = write_montage(
-                out_dir / f"{inp.name}_montage.png", cam_joints, kp2d, arrays["keypoints"]
-            )
-            files += [preview.name, montage.name]
+        files = _export_person(out_dir, p, model.body, inp, out, arrays)
         if p.vibe_pickle:
             verts = model.body(out["rotmat"], out["shape"]).vertices.numpy().astype(np.float32)
             vibe[pid] = vibe_output(arrays, verts)
@@ -255,23 +296,7 @@ def run_predict_stage(
             "files": files,
             **reprojection_error(inp, out["kp2d"].numpy()),
         }
-        if "reprojection_px_median" in people[inp.name]:
-            r = people[inp.name]
-            log.info(
-                "%s: median reprojection error of the common-14 joints against the input "
-                "keypoints: %.1f px = %.3f of the box side",
-                inp.name,
-                r["reprojection_px_median"],
-                r["reprojection_box_median"],
-            )
-        log.info(
-            "%s: %d frames in %.2f s (%.0f frames/s) → %s",
-            inp.name,
-            inp.num_frames,
-            seconds,
-            inp.num_frames / max(seconds, 1e-9),
-            ", ".join(files),
-        )
+        _log_person(inp.name, people[inp.name])
     if vibe:
         write_vibe_pickle(out_dir / "vibe_output.pkl", vibe)
     return {

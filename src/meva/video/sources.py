@@ -12,6 +12,7 @@ from meva.config_checks import check_video_config
 from meva.geometry.body import build_body_model
 from meva.plain_config import plain
 from meva.video.dataset import VideoDatasetPart
+from meva.video.keypoint_features import FEATURE_KINDS, keypoint_parts
 from meva.video.synthetic import synthetic_video
 from meva.video.threedpw import threedpw_split
 from meva.video.vibe_db import vibe_split
@@ -25,14 +26,21 @@ def video_split(cfg: DictConfig, split: str) -> dict[str, VideoDatasetPart]:
     ``synthetic`` films ``cfg.motion``'s corpus (generated once, cached under
     ``cfg.paths.cache_dir``); ``vibe_db`` reads the databases under ``cfg.video.db_dir``;
     ``threedpw`` 3DPW's sequence files and saved features under ``cfg.video.db_dir`` with
-    ``cfg.body``. Misleading combinations are refused first (:func:`check_video_config`).
+    ``cfg.body``. Misleading combinations are refused first (:func:`check_video_config`). With
+    ``+video.features=keypoints`` every sequence's features are its 2D keypoints
+    (:mod:`meva.video.keypoint_features`); the default, ``backbone``, keeps the image features.
     """
     check_video_config(cfg)
     name = cfg.video.name
+    kind = cfg.video.get("features", "backbone")
+    if kind not in FEATURE_KINDS:
+        raise ValueError(f"video.features: expected one of {list(FEATURE_KINDS)}, got {kind!r}")
     if name == "synthetic":
-        return synthetic_video(cfg).split(split)
-    if name == "vibe_db":
-        return vibe_split(cfg.video, split)
-    if name == "threedpw":
-        return threedpw_split(cfg.video, split, build_body_model(**plain(cfg.body)))
-    raise ValueError(f"video.name: expected 'synthetic', 'vibe_db' or 'threedpw', got {name!r}")
+        parts = synthetic_video(cfg).split(split)
+    elif name == "vibe_db":
+        parts = vibe_split(cfg.video, split)
+    elif name == "threedpw":
+        parts = threedpw_split(cfg.video, split, build_body_model(**plain(cfg.body)))
+    else:
+        raise ValueError(f"video.name: expected 'synthetic', 'vibe_db' or 'threedpw', got {name!r}")
+    return keypoint_parts(parts, int(cfg.video.get("seed", 0))) if kind == "keypoints" else parts

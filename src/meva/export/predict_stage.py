@@ -40,11 +40,9 @@ from meva.export.prediction import (
     write_vibe_pickle,
 )
 from meva.export.preview import write_montage, write_preview
-from meva.geometry.body import build_body_model
-from meva.models.meva import MEVA
 from meva.models.projection import project_to_crop
 from meva.plain_config import plain
-from meva.training.video_model import load_video_model
+from meva.training.eval_stage import load_checked_model
 from meva.training.video_module import predict_sequence, sequence_outputs
 from meva.video.keypoint_features import keypoint_vector
 from meva.video.predict_input import PredictInput, read_predict_input, resample, sample_frames
@@ -240,23 +238,6 @@ def _log_person(name: str, summary: Mapping[str, Any]) -> None:
     )
 
 
-def _load_model(cfg: DictConfig, video_checkpoint: str | Path) -> tuple[Any, dict[str, Any]]:
-    """The video model, checked against the config's body and evaluation window."""
-    body_cfg = plain(cfg.body)
-    model, meta = load_video_model(video_checkpoint, build_body_model(**body_cfg))
-    if meta["body"] != body_cfg:
-        raise ValueError(
-            f"video model {video_checkpoint} was trained with body {meta['body']}, "
-            f"the config has body {body_cfg}; predict with the training body"
-        )
-    window = int(cfg.eval.window)
-    if isinstance(model, MEVA) and window > model.vae.window:
-        raise ValueError(
-            f"eval.window={window} is longer than the model's VAE window W={model.vae.window}"
-        )
-    return model, meta
-
-
 def run_predict_stage(
     cfg: DictConfig, out_dir: str | Path, video_checkpoint: str | Path, video_key: str
 ) -> dict[str, Any]:
@@ -265,7 +246,7 @@ def run_predict_stage(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     p, started = cfg.predict, time.perf_counter()
-    model, meta = _load_model(cfg, video_checkpoint)
+    model, meta, _ = load_checked_model(cfg, video_checkpoint)
     protocol = Protocol.from_mapping(plain(cfg.eval))
     fps, kind = model_fps(cfg), str(cfg.video.get("features", "backbone"))
     inputs = read_predict_input(

@@ -60,6 +60,7 @@ __all__ = [
     "PER_FRAME_FILE",
     "evaluate_sequences",
     "format_eval_table",
+    "load_checked_model",
     "run_eval_stage",
     "training_recipe",
 ]
@@ -333,17 +334,18 @@ def _log_motion(test: str, m: Mapping[str, float]) -> None:
                  "%.1f mm", test, m["motion_error"], m["gt_motion"])  # fmt: skip
 
 
-def _model_and_protocol(
+def load_checked_model(
     cfg: DictConfig, video_checkpoint: str | Path
 ) -> tuple[MEVA | VIBE, dict[str, Any], Protocol]:
-    """The video model (with its saved metadata) and the protocol ``cfg.eval``, checked against
-    each other: the training body, and a window no longer than MEVA's VAE window."""
+    """The video model at ``video_checkpoint`` (with its saved metadata) and the protocol
+    ``cfg.eval``, checked against each other: the config's body must be the training body, and
+    the window no longer than MEVA's VAE window (the eval and predict stages both load so)."""
     body_cfg = plain(cfg.body)
     model, meta = load_video_model(video_checkpoint, build_body_model(**body_cfg))
     if meta["body"] != body_cfg:
         raise ValueError(
-            f"video model {video_checkpoint} was trained with body {meta['body']}, but the eval "
-            f"config has body {body_cfg}; evaluate with the training body"
+            f"video model {video_checkpoint} was trained with body {meta['body']}, but the "
+            f"config has body {body_cfg}; use the training body"
         )
     protocol = Protocol.from_mapping(plain(cfg.eval))
     if protocol.window != model.seqlen:
@@ -382,7 +384,7 @@ def run_eval_stage(
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    model, meta, protocol = _model_and_protocol(cfg, video_checkpoint)
+    model, meta, protocol = load_checked_model(cfg, video_checkpoint)
     test = video_split(cfg, "test")
     feature_dims = {s.feature_dim for part in test.values() for s in part.sequences}
     if feature_dims != {int(meta["feature_dim"])}:

@@ -21,9 +21,10 @@ from __future__ import annotations
 import argparse
 import logging
 import time
-import warnings
 
-warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+from meva.third_party_notices import silence_third_party_notices
+
+silence_third_party_notices()
 
 import torch  # noqa: E402
 from bench_meva_train import paper_meva, reference_forward  # noqa: E402

@@ -19,10 +19,11 @@ import logging
 import os
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
-warnings.filterwarnings("ignore", message=r".*LeafSpec.*", category=FutureWarning)
+from meva.third_party_notices import silence_third_party_notices
+
+silence_third_party_notices()
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402

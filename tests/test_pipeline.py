@@ -10,8 +10,8 @@ import shutil
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 
+from ci_config import ci_cfg
 from meva import pipeline
 from meva.store import BrokenArtifactError
 
@@ -21,7 +21,6 @@ pytestmark = [
     pytest.mark.filterwarnings("ignore:The given NumPy array is not writable"),
     pytest.mark.filterwarnings("ignore:.*does not have many workers"),
 ]
-CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
 @pytest.fixture(scope="module")
@@ -31,17 +30,7 @@ def root(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _cfg(root: Path, *overrides: str):
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        return compose(
-            "config",
-            overrides=[
-                "experiment=ci",
-                "trainer=ci",
-                "stage=all",
-                f"paths.root_dir={root}",
-                *overrides,
-            ],
-        )
+    return ci_cfg(root, "all", *overrides)
 
 
 def _artifacts(root: Path, stage: str) -> list[str]:

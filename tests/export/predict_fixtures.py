@@ -6,9 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
+from ci_config import ci_cfg
 from meva import pipeline
 from meva.geometry.body import build_body_model
 from meva.models.vae import MotionVAE
@@ -18,22 +18,10 @@ from meva.store import RunStore, run_stage
 from meva.training.video_model import MODEL_FILE, build_video_model, save_video_model
 from meva.video.keypoint_features import KEYPOINT_FEATURE_DIM
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
-
 
 def predict_cfg(root: Path, *overrides: str) -> DictConfig:
     """The CI experiment with its run store under ``root``, ``stage=predict``."""
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        return compose(
-            "config",
-            overrides=[
-                "experiment=ci",
-                "trainer=ci",
-                "stage=predict",
-                f"paths.root_dir={root}",
-                *overrides,
-            ],
-        )
+    return ci_cfg(root, "predict", *overrides)
 
 
 def make_video_artifact(cfg: DictConfig, seed: int = 0) -> tuple[str, Path]:

@@ -20,6 +20,10 @@ defaults:
 # video model on predict.input; docs/predict.md). See meva.pipeline.
 stage: all
 seed: 0
+# Numeric precision of training, evaluation and inference: auto | fp32 | bf16-mixed. auto =
+# bf16-mixed where the hardware runs bf16 products natively (AVX512-BF16 / AMX CPUs, bf16 CUDA
+# devices), fp32 elsewhere; the resolved value is in every stage key (docs/precision.md).
+precision: auto
 # Recompute a stage even if its artifact exists in the run store.
 force: false
 task_name: run

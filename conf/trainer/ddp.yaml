@@ -9,5 +9,4 @@
 accelerator: auto
 devices: 2
 strategy: ddp
-precision: 32-true
 log_every_n_steps: 50

@@ -4,5 +4,4 @@
 accelerator: auto
 devices: 2
 strategy: ddp_spawn
-precision: 32-true
 log_every_n_steps: 50

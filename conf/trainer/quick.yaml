@@ -1,5 +1,4 @@
 # Lightning Trainer settings for a laptop CPU.
 accelerator: cpu
 devices: 1
-precision: 32-true
 log_every_n_steps: 10

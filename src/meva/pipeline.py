@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import logging
 import os
+import resource
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +36,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from meva.config_checks import check_video_config
+from meva.precision import run_precision
 from meva.store import RunStore, run_stage, select, stage_key
 from meva.store.artifact import CONFIG_NAME, MANIFEST_NAME, METRICS_NAME, Status
 from meva.store.provenance import fingerprint_files
@@ -51,7 +54,7 @@ TARGETS = ("body", "plan", "all", *STAGE_CHAIN, "predict")
 _PATH_KEYS = ("motion.root", "motion.mapping_file", "video.db_dir", "body.model_path",
               "body.h36m_regressor_path", "predict.input")  # fmt: skip
 _COSMETIC_TRAINER_KEYS = ("enable_progress_bar", "enable_model_summary", "log_every_n_steps",
-                          "num_sanity_val_steps")  # fmt: skip
+                          "num_sanity_val_steps", "profiler")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -73,12 +76,14 @@ def _existing(cfg: DictConfig, paths: tuple[str, ...]) -> list[str]:
     return [p for p in paths if OmegaConf.select(cfg, p, default=None) is not None]
 
 
-def _subset(cfg: DictConfig, include: list[str]) -> dict[str, Any]:
-    """``include`` from ``cfg`` without machine paths and cosmetic trainer flags."""
+def _subset(cfg: DictConfig, include: list[str], precision: str) -> dict[str, Any]:
+    """``include`` from ``cfg`` without machine paths and cosmetic trainer flags, plus the
+    resolved ``precision`` (``fp32`` | ``bf16-mixed``, never ``auto``)."""
     exclude = _existing(cfg, _PATH_KEYS) + _existing(
         cfg, tuple(f"trainer.{k}" for k in _COSMETIC_TRAINER_KEYS)
     )
     subset = select(cfg, include, exclude=[p for p in exclude if p.split(".")[0] in include])
+    subset["precision"] = precision
     data = data_fingerprint(cfg, include)
     if data:
         subset["data"] = data
@@ -119,6 +124,8 @@ def data_fingerprint(cfg: DictConfig, include: list[str]) -> dict[str, str]:
 def plan_stages(cfg: DictConfig) -> list[StagePlan]:
     """The stages ``cfg.stage`` needs, in order, with their keys.
 
+    Every stage also hashes the resolved precision (:func:`meva.precision.run_precision`).
+
     - ``vae`` hashes ``motion, augment, vae, body, seed, trainer``;
     - ``video`` hashes ``video, motion, model, body, seed, trainer`` (plus ``vae`` for MEVA) and
       the ``vae`` key when it builds on one;
@@ -132,18 +139,19 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
     if target in ("video", "eval"):
         check_video_config(cfg)
     plans: dict[str, StagePlan] = {}
+    precision = run_precision(cfg)
     if needs_vae(cfg) or target == "vae":
-        config = _subset(cfg, ["motion", "augment", "vae", "body", "seed", "trainer"])
+        config = _subset(cfg, ["motion", "augment", "vae", "body", "seed", "trainer"], precision)
         plans["vae"] = StagePlan("vae", stage_key("vae", config, {}), config, {})
     if target in ("video", "eval"):
         include = ["video", "motion", "model", "body", "seed", "trainer"]
         if cfg.model.name == "meva":
             include.append("vae")
-        config = _subset(cfg, include)
+        config = _subset(cfg, include, precision)
         upstream = {"vae": plans["vae"].key} if "vae" in plans else {}
         plans["video"] = StagePlan("video", stage_key("video", config, upstream), config, upstream)
     if target == "eval":
-        config = _subset(cfg, ["eval"])
+        config = _subset(cfg, ["eval"], precision)
         upstream = {"video": plans["video"].key}
         plans["eval"] = StagePlan("eval", stage_key("eval", config, upstream), config, upstream)
     if cfg.stage == "predict":
@@ -155,7 +163,7 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
         from meva.video.predict_input import check_input_path
 
         check_input_path(str(cfg.predict.input))
-        config = _subset(cfg, ["predict", "eval"])
+        config = _subset(cfg, ["predict", "eval"], precision)
         upstream = {"video": plans["video"].key}
         plans["predict"] = StagePlan("predict", stage_key("predict", config, upstream), config,
                                      upstream)  # fmt: skip
@@ -192,6 +200,13 @@ def _log_plan(store: RunStore, plans: list[StagePlan]) -> None:
     for p in plans:
         artifact = store.artifact(p.stage, p.key)
         log.info("%-5s %s  %-8s %s", p.stage, p.key, artifact.status.value, artifact.path)
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory so far, in MB (``getrusage``; Linux reports KiB,
+    macOS bytes)."""
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 2**20 if sys.platform == "darwin" else peak / 1024
 
 
 def _needed(plans: list[StagePlan], statuses: Mapping[str, Status], force: bool) -> int:
@@ -239,6 +254,8 @@ def run(cfg: DictConfig) -> float | None:
     if table.is_file():
         log.info("%s results (%s):\n%s", plans[-1].stage, last.key, table.read_text())
     log.info("Artifacts: %s", ", ".join(str(d.artifact.path) for d in done.values()))
+    log.info("Peak resident memory of this run: %.0f MB; precision %s", peak_rss_mb(),
+             plans[-1].config["precision"])  # fmt: skip
     value = last.metrics.get("optimized_metric")
     return None if value is None else float(value)
 

@@ -1,6 +1,7 @@
 """Training throughput of MEVA at the paper's sizes against the original's structure.
 
     python tests/benchmarks/bench_meva_train.py [--pairs 5] [--batch 8] [--frames 90]
+                                                [--precision auto|fp32|bf16-mixed]
 
 Both run the same training step on the same weights: forward, :class:`VideoLoss` (2D, 3D,
 pose, shape on a mixed batch: int(0.6·B) 2D-only windows, the rest with every label), backward
@@ -21,6 +22,11 @@ Single steps alternate between the two so that load from other processes hits bo
 script reports each one's frames/s (from its median step time) and the median of the per-pair
 speed-ups (ours / reference). The machine is shared, so it also reports the process's CPU time
 per step (with more than one thread it includes the threads' busy waiting).
+
+Ours runs at ``--precision`` (``auto``: bf16-mixed where the CPU has native bf16, as training
+does: autocast around forward and loss, as Lightning's ``bf16-mixed``); the reference stays fp32.
+Both are also given as a fraction of the machine's GEMM peak measured in the same run
+(``machine_peak.py``).
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ from meva.third_party_notices import silence_third_party_notices
 silence_third_party_notices()
 
 import torch  # noqa: E402
+from machine_peak import count_flops, log_fraction, measure_peaks  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from meva.geometry.body import BodyModel  # noqa: E402
@@ -42,6 +49,7 @@ from meva.geometry.rotations import rot6d_to_rotmat  # noqa: E402
 from meva.models.meva import MEVA, build_meva  # noqa: E402
 from meva.models.projection import project_to_crop  # noqa: E402
 from meva.models.vae import MotionVAE  # noqa: E402
+from meva.precision import PRECISIONS, inference_precision, resolve_precision  # noqa: E402
 from meva.training.optim import adam_optimizer  # noqa: E402
 from meva.training.video_losses import VideoLoss  # noqa: E402
 
@@ -144,10 +152,13 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=8)
     parser.add_argument("--frames", type=int, default=90)
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: default)")
+    parser.add_argument("--precision", choices=PRECISIONS, default="auto", help="ours only")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.threads:
         torch.set_num_threads(args.threads)
+    precision = resolve_precision(args.precision)
+    peaks = measure_peaks()
     body = BodyModel.builtin()
     model = paper_meva(body)
     batch = training_batch(args.batch, args.frames)
@@ -155,18 +166,22 @@ def main() -> None:
     params = [p for p in model.parameters() if p.requires_grad]
     optimizers = {"ours": adam_optimizer(params, 5e-5, 0.0),  # torch's fused Adam
                   "reference": torch.optim.Adam(params, lr=5e-5)}  # fmt: skip
-    log.info("MEVA at paper sizes: %.2f M trainable parameters; batch %d × %d frames, %d threads",
-             sum(p.numel() for p in params) / 1e6, args.batch, args.frames,
-             torch.get_num_threads())  # fmt: skip
+    log.info("MEVA at paper sizes: %.2f M trainable parameters; batch %d × %d frames, %d threads;"
+             " ours at %s", sum(p.numel() for p in params) / 1e6, args.batch, args.frames,
+             torch.get_num_threads(), precision)  # fmt: skip
     _check_same_function(model, batch, loss)
 
-    def step(forward, optimizer: torch.optim.Optimizer) -> tuple[float, float]:
+    def forward_backward(forward, at: str) -> None:
+        """Forward and loss at precision ``at`` (autocast, as Lightning's), then backward."""
+        with inference_precision(at):
+            total, _ = loss(forward(batch["features"]), batch)
+        total.backward()
+
+    def step(forward, optimizer: torch.optim.Optimizer, at: str) -> tuple[float, float]:
         """One training step: (wall seconds, CPU seconds of this process)."""
         wall, cpu = time.perf_counter(), time.process_time()
-        out = forward(batch["features"])
-        total, _ = loss(out, batch)
         optimizer.zero_grad(set_to_none=True)
-        total.backward()
+        forward_backward(forward, at)
         optimizer.step()
         return time.perf_counter() - wall, time.process_time() - cpu
 
@@ -177,12 +192,15 @@ def main() -> None:
         return reference_forward(model, features)
 
     forwards = {"ours": ours_forward, "reference": ref_forward}
+    precisions = {"ours": precision, "reference": "fp32"}
     for name in forwards:  # warm-up
-        step(forwards[name], optimizers[name])
+        step(forwards[name], optimizers[name], precisions[name])
+    flops = {name: count_flops(lambda name=name: forward_backward(forwards[name], precisions[name]))
+             for name in forwards}  # fmt: skip
     times: dict[str, list[tuple[float, float]]] = {"ours": [], "reference": []}
     for _ in tqdm(range(args.pairs), desc="pairs", unit="pair"):
         for name in forwards:
-            times[name].append(step(forwards[name], optimizers[name]))
+            times[name].append(step(forwards[name], optimizers[name], precisions[name]))
     frames = args.batch * args.frames
     for name, values in times.items():
         wall = statistics.median(v[0] for v in values)
@@ -190,6 +208,7 @@ def main() -> None:
         log.info("%-9s median step %.3f s wall → %.0f frames/s; %.3f CPU-s per step "
                  "(wall per step: %s)", name, wall, frames / wall, cpu,
                  ", ".join(f"{v[0]:.2f}" for v in values))  # fmt: skip
+        log_fraction(name, flops[name], wall, precisions[name], peaks)
     ratios = [r[0] / o[0] for o, r in zip(times["ours"], times["reference"], strict=True)]
     cpu_ratios = [r[1] / o[1] for o, r in zip(times["ours"], times["reference"], strict=True)]
     log.info("speed-up ours / reference: median %.2f× wall (per pair: %s), %.2f× CPU time",

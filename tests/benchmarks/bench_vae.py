@@ -1,6 +1,7 @@
 """Training throughput of the motion VAE against a reference written as the original is.
 
     python tests/benchmarks/bench_vae.py [--pairs 20] [--batch 32] [--window 90]
+                                         [--precision auto|fp32|bf16-mixed]
 
 Both models are VAErecV2 at the paper's sizes (6.24 M parameters) and run the same training step:
 forward, the reference loss (summed squared error / B + 20 × root-6D + 0.1 × KLD), backward,
@@ -13,6 +14,11 @@ between the two so that load from other processes hits both alike; the script re
 one's windows/s (from its median step time) and the median of the per-pair speed-ups
 (ours / reference). The machine is shared, so the process's CPU time per step is reported too
 (with more than one thread it includes the threads' busy waiting).
+
+Ours runs at ``--precision`` (``auto``: bf16-mixed where the CPU has native bf16, as training
+does; autocast around forward and loss, as Lightning's ``bf16-mixed``); the reference stays fp32.
+Both throughputs are also given as a fraction of the machine's GEMM peak measured in the same
+run (``machine_peak.py``: fp32 for the reference, the precision's own for ours).
 """
 
 from __future__ import annotations
@@ -27,10 +33,12 @@ from meva.third_party_notices import silence_third_party_notices
 silence_third_party_notices()
 
 import torch  # noqa: E402
+from machine_peak import count_flops, log_fraction, measure_peaks  # noqa: E402
 from torch import nn  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from meva.models.vae import MotionVAE  # noqa: E402
+from meva.precision import PRECISIONS, inference_precision, resolve_precision  # noqa: E402
 from meva.training.optim import adam_optimizer  # noqa: E402
 
 log = logging.getLogger("bench_vae")
@@ -88,16 +96,22 @@ def _loss(recon: torch.Tensor, x: torch.Tensor, mu: torch.Tensor, lv: torch.Tens
     return sq.sum() / B + 20.0 * sq[..., :6].sum() / B + 0.1 * kld
 
 
+def _forward_backward(model: nn.Module, x: torch.Tensor, precision: str) -> None:
+    """Forward and loss at ``precision`` (autocast, as Lightning's bf16-mixed), backward."""
+    with inference_precision(precision):
+        out = model(x)
+        recon, mu, lv = (out.recon, out.mu, out.logvar) if hasattr(out, "recon") else out
+        loss = _loss(recon.float(), x, mu.float(), lv.float())
+    loss.backward()
+
+
 def _train_step(
-    model: nn.Module, opt: torch.optim.Optimizer, x: torch.Tensor
+    model: nn.Module, opt: torch.optim.Optimizer, x: torch.Tensor, precision: str = "fp32"
 ) -> tuple[float, float]:
     """One timed training step (forward, loss, backward, clip, Adam); returns (wall, CPU) s."""
     start, cpu = time.perf_counter(), time.process_time()
-    out = model(x)
-    recon, mu, lv = (out.recon, out.mu, out.logvar) if hasattr(out, "recon") else out
-    loss = _loss(recon, x, mu, lv)
     opt.zero_grad(set_to_none=True)
-    loss.backward()
+    _forward_backward(model, x, precision)
     torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
     opt.step()
     return time.perf_counter() - start, time.process_time() - cpu
@@ -108,8 +122,11 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=20, help="alternating step pairs timed")
     parser.add_argument("--batch", type=int, default=32)
     parser.add_argument("--window", type=int, default=90)
+    parser.add_argument("--precision", choices=PRECISIONS, default="auto", help="ours only")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    precision = resolve_precision(args.precision)
+    peaks = measure_peaks()
 
     torch.manual_seed(0)
     ours = MotionVAE(window=args.window, initial_frame="predicted")
@@ -120,18 +137,20 @@ def main() -> None:
         raise RuntimeError(f"parameter counts differ: ours {n_ours}, reference {n_ref}")
     x = torch.randn(args.batch, args.window, 144)
     log.info(
-        "VAErecV2, %d parameters, batch %d, W = %d, %d torch threads",
-        n_ours, args.batch, args.window, torch.get_num_threads(),
+        "VAErecV2, %d parameters, batch %d, W = %d, %d torch threads; ours at %s",
+        n_ours, args.batch, args.window, torch.get_num_threads(), precision,
     )  # fmt: skip
     opt_ours = adam_optimizer(list(ours.parameters()), lr=1e-4, weight_decay=0.0)
     opt_ref = torch.optim.Adam(reference.parameters(), lr=1e-4)
     for _ in range(2):  # warm-up: allocations, Adam state
-        _train_step(ours, opt_ours, x), _train_step(reference, opt_ref, x)
+        _train_step(ours, opt_ours, x, precision), _train_step(reference, opt_ref, x)
+    flops = {"reference": count_flops(lambda: _forward_backward(reference, x, "fp32")),
+             "ours": count_flops(lambda: _forward_backward(ours, x, precision))}  # fmt: skip
     # Alternate single steps so that load from other processes falls on both alike.
     ref_steps, our_steps = [], []
     for _ in tqdm(range(args.pairs), desc="step pairs"):
         ref_steps.append(_train_step(reference, opt_ref, x))
-        our_steps.append(_train_step(ours, opt_ours, x))
+        our_steps.append(_train_step(ours, opt_ours, x, precision))
     (ref_times, ref_cpu), (our_times, our_cpu) = (
         zip(*s, strict=True) for s in (ref_steps, our_steps)
     )
@@ -145,6 +164,8 @@ def main() -> None:
             "%s: %.1f windows/s (median step %.3f s, %.3f CPU-s)",
             name, wps, statistics.median(wall), statistics.median(cpu),
         )  # fmt: skip
+    log_fraction("reference", flops["reference"], statistics.median(ref_times), "fp32", peaks)
+    log_fraction("ours", flops["ours"], statistics.median(our_times), precision, peaks)
     q = statistics.quantiles(ratios, n=4)
     log.info(
         "speed-up ours/reference: median of per-pair ratios %.2f (quartiles %.2f-%.2f), "

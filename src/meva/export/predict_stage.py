@@ -42,6 +42,7 @@ from meva.export.prediction import (
 from meva.export.preview import write_montage, write_preview
 from meva.models.projection import project_to_crop
 from meva.plain_config import plain
+from meva.precision import run_precision
 from meva.training.eval_stage import load_checked_model
 from meva.training.video_module import predict_sequence, sequence_outputs
 from meva.video.keypoint_features import keypoint_vector
@@ -94,6 +95,7 @@ def predict_person(
     fps: float,
     chunk_size: int,
     kind: str = "backbone",
+    precision: str = "fp32",
 ) -> dict[str, torch.Tensor]:
     """:func:`sequence_outputs` of one input at its own frames (see the module docstring), plus
     ``kp2d`` (T, 14, 2) the predicted joints projected into the crop."""
@@ -102,7 +104,13 @@ def predict_person(
     model.eval()
     with torch.no_grad():
         stitched = predict_sequence(
-            model, features, protocol.window, protocol.overlap, protocol.seam, chunk_size
+            model,
+            features,
+            protocol.window,
+            protocol.overlap,
+            protocol.seam,
+            chunk_size,
+            precision=precision,
         )
         if at_rate is not inp:  # back to the input's frames: model-rate position of each
             back = np.arange(inp.num_frames) * fps / inp.fps
@@ -262,7 +270,7 @@ def run_predict_stage(
     for pid, inp in enumerate(inputs):
         inp = _prepared(inp, p.image_size, fps)
         t0 = time.perf_counter()
-        out = predict_person(model, meta, inp, protocol, fps, chunk, kind)
+        out = predict_person(model, meta, inp, protocol, fps, chunk, kind, run_precision(cfg))
         seconds = time.perf_counter() - t0
         arrays = _arrays(inp, out, video_key, meta["model"]["name"], p.focal_length_px)
         files = _export_person(out_dir, p, model.body, inp, out, arrays)

@@ -21,6 +21,7 @@ import torch
 
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
+from meva.precision import full_precision
 from meva.video.camera import CROP_SIZE as _CROP_SIZE
 from meva.video.camera import WEAK_FOCAL_LENGTH, weak_perspective_project
 
@@ -83,19 +84,23 @@ def parameter_outputs(
             f"shape/cam: expected {(*lead, body.num_betas)} and {(*lead, 3)}, got "
             f"{tuple(shape.shape)} and {tuple(cam.shape)}"
         )
-    rotmat = rot6d_to_rotmat(pose_6d.reshape(*lead, NUM_POSE_JOINTS, _ROT6D))
-    joints14 = body.common14(rotmat, shape)
-    out = {
-        "cam": cam,
-        "pose_6d": pose_6d,
-        "rotmat": rotmat,
-        "pose_aa": rotmat_to_aa(rotmat),
-        "shape": shape,
-        "joints3d": joints14,
-        "kp2d": project_to_crop(joints14, cam),
-    }
-    if with_smpl24:
-        out["joints3d_smpl24"] = body.joints(rotmat, shape)
-    if with_vertices:
-        out["vertices"] = body(rotmat, shape).vertices
+    # fp32 under mixed precision too: Gram-Schmidt and the kinematic chain lose millimetres to
+    # bf16 rounding (the parameters come out of bf16 products; see meva.precision).
+    pose_6d, shape, cam = pose_6d.float(), shape.float(), cam.float()
+    with full_precision(pose_6d.device.type):
+        rotmat = rot6d_to_rotmat(pose_6d.reshape(*lead, NUM_POSE_JOINTS, _ROT6D))
+        joints14 = body.common14(rotmat, shape)
+        out = {
+            "cam": cam,
+            "pose_6d": pose_6d,
+            "rotmat": rotmat,
+            "pose_aa": rotmat_to_aa(rotmat),
+            "shape": shape,
+            "joints3d": joints14,
+            "kp2d": project_to_crop(joints14, cam),
+        }
+        if with_smpl24:
+            out["joints3d_smpl24"] = body.joints(rotmat, shape)
+        if with_vertices:
+            out["vertices"] = body(rotmat, shape).vertices
     return out

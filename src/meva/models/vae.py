@@ -50,6 +50,7 @@ from torch import nn
 from torch.autograd.function import FunctionCtx, once_differentiable
 
 from meva.checks import checked_int
+from meva.precision import autocast_dtype, full_precision
 
 __all__ = ["INITIAL_FRAME_MODES", "MotionVAE", "VAEOutput"]
 
@@ -130,37 +131,78 @@ def _rows(x: torch.Tensor) -> torch.Tensor:
     return x.reshape(-1, x.shape[-1])
 
 
-def _scan(q: torch.Tensor, w_hh: torch.Tensor) -> torch.Tensor:
+# ----------------------------------------------------------------------------------------------
+# Products under mixed precision. ``low`` is the operand dtype of the matrix products (bf16
+# under autocast, captured when a function's forward starts and kept for its backward) or None
+# (fp32 throughout). Buffers, recurrent states and every accumulation stay fp32: a product with
+# ``low`` operands is added into its fp32 buffer. The right operand ``b`` of a per-step product
+# is cast once, before the loop (:func:`_operand`).
+# ----------------------------------------------------------------------------------------------
+def _low_dtype(x: torch.Tensor) -> torch.dtype | None:
+    """The products' operand dtype for a forward started now: autocast's, else None."""
+    return autocast_dtype(x.device.type)
+
+
+def _accumulator(x: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
+    """``x`` in fp32 under mixed precision (an autocast output may be bf16), else as it is."""
+    return x if low is None else x.float()
+
+
+def _operand(b: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
+    """``b`` as a product operand: itself, or a copy in ``low`` when given."""
+    return b if low is None else b.to(low)
+
+
+def _add_product(
+    out: torch.Tensor, a: torch.Tensor, b: torch.Tensor, low: torch.dtype | None
+) -> torch.Tensor:
+    """``out += a @ b`` in place (2-D, or batched 3-D); ``b`` already an :func:`_operand`."""
+    if low is None:
+        return out.baddbmm_(a, b) if out.dim() == 3 else out.addmm_(a, b)
+    return out.add_(torch.matmul(a.to(low), b))
+
+
+def _product(a: torch.Tensor, b: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
+    """``a @ b`` in fp32 (2-D or batched), from ``low`` operands when given."""
+    if low is None:
+        return torch.matmul(a, b)
+    return torch.matmul(a.to(low), b.to(low)).float()
+
+
+def _scan(q: torch.Tensor, w_hh: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
     """D independent GRU recurrences (h_0 = 0) over the gate buffer q (D, T, B, 4H), whose
     input part is filled in; completes q in place. Returns the hidden states (D, T + 1, B, H),
     h_0 first."""
     D, T, B, _ = q.shape
     hs = q.new_empty(D, T + 1, B, w_hh.shape[-1])
     hs[:, 0].zero_()
-    w_hh_t = w_hh.transpose(1, 2).contiguous()
+    w_hh_t = _operand(w_hh.transpose(1, 2).contiguous(), low)
     h, qc = hs.unbind(1), _cols(q, 1)
     for t in range(T):
-        qc.h[t].baddbmm_(h[t], w_hh_t)
+        _add_product(qc.h[t], h[t], w_hh_t, low)
         _gru_step(qc, t, h[t], h[t + 1])
     return hs
 
 
 def _scan_backward(
-    g_out: torch.Tensor, hs: torch.Tensor, q: torch.Tensor, w_hh: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    g_out: torch.Tensor, hs: torch.Tensor, q: torch.Tensor, w_hh: torch.Tensor,
+    low: torch.dtype | None,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:  # fmt: skip
     """Backward of :func:`_scan` for the gradient g_out (D, T, B, H) wrt hs[:, 1:]. Returns the
     gradient buffer (D, T, B, 4H), d_w_hh (D, 3H, H) and d_b_hh (D, 3H)."""
     D, T, B, _ = q.shape
     H = w_hh.shape[-1]
     g_buf = q.new_empty(D, T, B, 4 * H)
+    g_out = _accumulator(g_out, low)
     g_step, h, qc, gc = g_out.unbind(1), hs.unbind(1), _cols(q, 1), _cols(g_buf, 1)
+    w_hh_b = _operand(w_hh, low)
     g = g_step[T - 1]
     for t in range(T - 1, -1, -1):
         _gru_step_backward(g, h[t], qc, gc, t)
         if t:  # h_0 = 0 is a constant: no gradient past the first step
-            g = torch.addcmul(g_step[t - 1], g, qc.u[t]).baddbmm_(gc.h[t], w_hh)
+            g = _add_product(torch.addcmul(g_step[t - 1], g, qc.u[t]), gc.h[t], w_hh_b, low)
     g_rows = g_buf.view(D, T * B, 4 * H)
-    d_w_hh = torch.bmm(g_rows[..., H:].transpose(1, 2), hs[:, :-1].reshape(D, T * B, H))
+    d_w_hh = _product(g_rows[..., H:].transpose(1, 2), hs[:, :-1].reshape(D, T * B, H), low)
     return g_buf, d_w_hh, g_rows[..., H:].sum(1)
 
 
@@ -175,8 +217,10 @@ class _GRUScan(torch.autograd.Function):
     def forward(
         ctx: FunctionCtx, gi: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor
     ) -> torch.Tensor:
-        q = _gate_bias(gi, b_hh[:, None, None])  # (D, T, B, 4H)
-        hs = _scan(q, w_hh)
+        ctx.low = low = _low_dtype(gi)
+        with full_precision(gi.device.type):
+            q = _gate_bias(_accumulator(gi, low), b_hh[:, None, None])  # (D, T, B, 4H)
+            hs = _scan(q, w_hh, low)
         ctx.save_for_backward(hs, q, w_hh)
         return hs[:, 1:]
 
@@ -185,7 +229,7 @@ class _GRUScan(torch.autograd.Function):
     def backward(ctx: FunctionCtx, g_out: torch.Tensor):
         hs, q, w_hh = ctx.saved_tensors
         H = w_hh.shape[-1]
-        g_buf, d_w_hh, d_b_hh = _scan_backward(g_out, hs, q, w_hh)
+        g_buf, d_w_hh, d_b_hh = _scan_backward(g_out, hs, q, w_hh, ctx.low)
         return g_buf[..., : 3 * H].roll(-H, -1), d_w_hh, d_b_hh
 
 
@@ -205,12 +249,15 @@ class _GRUInputScan(torch.autograd.Function):
     ) -> torch.Tensor:  # fmt: skip
         D, T, B, P = xs.shape
         H = w_hh.shape[-1]
-        q = xs.new_empty(D, T, B, 4 * H)
-        q.copy_(_gate_bias(b_ih, b_hh)[:, None, None])
-        w_ih_p = w_ih.roll(H, 1)
-        for d in range(D):  # every frame's input product at once
-            q[d].view(T * B, 4 * H)[:, : 3 * H].addmm_(xs[d].reshape(T * B, P), w_ih_p[d].t())
-        hs = _scan(q, w_hh)
+        ctx.low = low = _low_dtype(xs)
+        with full_precision(xs.device.type):
+            q = w_hh.new_empty(D, T, B, 4 * H)  # w_hh's dtype: xs may be an autocast bf16
+            q.copy_(_gate_bias(b_ih, b_hh)[:, None, None])
+            w_ih_p = _operand(w_ih.roll(H, 1).transpose(1, 2), low)
+            for d in range(D):  # every frame's input product at once
+                _add_product(q[d].view(T * B, 4 * H)[:, : 3 * H], xs[d].reshape(T * B, P),
+                             w_ih_p[d], low)  # fmt: skip
+            hs = _scan(q, w_hh, low)
         ctx.save_for_backward(xs, hs, q, w_ih, w_hh)
         return hs[:, 1:]
 
@@ -220,13 +267,59 @@ class _GRUInputScan(torch.autograd.Function):
         xs, hs, q, w_ih, w_hh = ctx.saved_tensors
         D, T, B, P = xs.shape
         H = w_hh.shape[-1]
-        g_buf, d_w_hh, d_b_hh = _scan_backward(g_out, hs, q, w_hh)
+        low = ctx.low
+        g_buf, d_w_hh, d_b_hh = _scan_backward(g_out, hs, q, w_hh, low)
         g_in = g_buf.view(D, T * B, 4 * H)[..., : 3 * H]  # d/d(input projections), (n, r, u)
-        d_w_ih = torch.bmm(g_in.transpose(1, 2), xs.reshape(D, T * B, P)).roll(-H, 1)
+        d_w_ih = _product(g_in.transpose(1, 2), xs.reshape(D, T * B, P), low).roll(-H, 1)
         d_xs = None
         if ctx.needs_input_grad[0]:
-            d_xs = torch.bmm(g_in, w_ih.roll(H, 1)).view(D, T, B, P)
+            d_xs = _product(g_in, w_ih.roll(H, 1), low).view(D, T, B, P).to(xs.dtype)
         return d_xs, d_w_ih, g_in.sum(1).roll(-H, 1), d_w_hh, d_b_hh
+
+
+def _product_into(
+    out: torch.Tensor, a: torch.Tensor, b: torch.Tensor, low: torch.dtype | None
+) -> torch.Tensor:
+    """``out = a @ b`` (2-D) into the fp32 ``out``; ``b`` already an :func:`_operand`."""
+    if low is None:
+        return torch.mm(a, b, out=out)
+    return out.copy_(torch.mm(a.to(low), b))
+
+
+def _decode_steps(
+    x0: torch.Tensor, z_proj: torch.Tensor, h0: torch.Tensor, w_x: torch.Tensor,
+    w_hh: torch.Tensor, b_hh: torch.Tensor, out_w: torch.Tensor, out_b: torch.Tensor,
+    steps: int, delta: bool, mlp: Sequence[torch.Tensor], low: torch.dtype | None,
+) -> tuple[torch.Tensor, tuple[torch.Tensor, ...]]:  # fmt: skip
+    """The forward loop of :class:`_AutoregressiveDecode` (its arguments, fp32 tensors, and
+    the products' ``low`` dtype): the poses (T, B, P) and the tensors its backward needs."""
+    B, P = x0.shape
+    H = w_hh.shape[1]
+    weights, biases = mlp[0::2], mlp[1::2]
+    q = x0.new_empty(steps, B, 4 * H)
+    q.copy_(_gate_bias(z_proj, b_hh))  # broadcast over time for a (B, 3H) z_proj
+    hs = x0.new_empty(steps + 1, B, H)
+    hs[0] = h0
+    acts = [x0.new_empty(steps, B, w.shape[0]) for w in weights]
+    ys = x0.new_empty(steps, B, P)
+    for buf, b in zip((*acts, ys), (*biases, out_b), strict=True):
+        buf.copy_(b)  # every step's bias at once: the products below accumulate in place
+    w_x_t = _operand(w_x.roll(H, 0).t().contiguous(), low)
+    w_hh_t, out_w_t = (_operand(w.t().contiguous(), low) for w in (w_hh, out_w))
+    weights_t = [_operand(w.t().contiguous(), low) for w in weights]
+    h, y, qc = hs.unbind(0), ys.unbind(0), _cols(q, 0)
+    act = [a.unbind(0) for a in acts]
+    x = x0
+    for t in range(steps):
+        _add_product(qc.x[t], x, w_x_t, low)
+        _add_product(qc.h[t], h[t], w_hh_t, low)
+        _gru_step(qc, t, h[t], h[t + 1])
+        a = h[t + 1]
+        for k, w_t in enumerate(weights_t):
+            a = _add_product(act[k][t], a, w_t, low).tanh_()
+        y_t = _add_product(y[t], a, out_w_t, low)
+        x = y_t.add_(x) if delta else y_t
+    return ys, (x0, ys, hs, q, w_x, w_hh, out_w, *weights, *acts)
 
 
 class _AutoregressiveDecode(torch.autograd.Function):
@@ -246,46 +339,29 @@ class _AutoregressiveDecode(torch.autograd.Function):
         w_x: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor, out_w: torch.Tensor,
         out_b: torch.Tensor, steps: int, delta: bool, *mlp: torch.Tensor,
     ) -> torch.Tensor:  # fmt: skip
-        B, P = x0.shape
-        H = w_hh.shape[1]
-        weights, biases = mlp[0::2], mlp[1::2]
-        q = x0.new_empty(steps, B, 4 * H)
-        q.copy_(_gate_bias(z_proj, b_hh))  # broadcast over time for a (B, 3H) z_proj
-        hs = x0.new_empty(steps + 1, B, H)
-        hs[0] = h0
-        acts = [x0.new_empty(steps, B, w.shape[0]) for w in weights]
-        ys = x0.new_empty(steps, B, P)
-        for buf, b in zip((*acts, ys), (*biases, out_b), strict=True):
-            buf.copy_(b)  # every step's bias at once: the products below accumulate in place
-        w_x_t = w_x.roll(H, 0).t().contiguous()
-        w_hh_t, out_w_t = (w.t().contiguous() for w in (w_hh, out_w))
-        weights_t = [w.t().contiguous() for w in weights]
-        h, y, qc = hs.unbind(0), ys.unbind(0), _cols(q, 0)
-        act = [a.unbind(0) for a in acts]
-        x = x0
-        for t in range(steps):
-            qc.x[t].addmm_(x, w_x_t)
-            qc.h[t].addmm_(h[t], w_hh_t)
-            _gru_step(qc, t, h[t], h[t + 1])
-            a = h[t + 1]
-            for k, w_t in enumerate(weights_t):
-                a = act[k][t].addmm_(a, w_t).tanh_()
-            x = y[t].addmm_(a, out_w_t).add_(x) if delta else y[t].addmm_(a, out_w_t)
-        ctx.save_for_backward(x0, ys, hs, q, w_x, w_hh, out_w, *weights, *acts)
+        ctx.low = low = _low_dtype(x0)
+        with full_precision(x0.device.type):
+            x0, z_proj, h0 = (_accumulator(x, low) for x in (x0, z_proj, h0))
+            ys, saved = _decode_steps(x0, z_proj, h0, w_x, w_hh, b_hh, out_w, out_b, steps,
+                                      delta, mlp, low)  # fmt: skip
+        ctx.save_for_backward(*saved)
         ctx.delta = delta
         ctx.per_step_input = z_proj.dim() == 3
-        ctx.num_layers = len(weights)
+        ctx.num_layers = len(mlp) // 2
         return ys
 
     @staticmethod
     @once_differentiable
     def backward(ctx: FunctionCtx, g_ys: torch.Tensor):
         x0, ys, hs, q, w_x, w_hh, out_w, *rest = ctx.saved_tensors
-        L = ctx.num_layers
+        L, low = ctx.num_layers, ctx.low
         weights, acts = rest[:L], rest[L:]
         T, B, _ = ys.shape
         H = w_hh.shape[1]
-        w_x_p = w_x.roll(H, 0)  # rows (n, r, u), as the buffer's columns [0, 3H)
+        g_ys = _accumulator(g_ys, low)
+        w_x_p = _operand(w_x.roll(H, 0), low)  # rows (n, r, u), as the buffer's [0, 3H)
+        w_hh_b, out_w_b = _operand(w_hh, low), _operand(out_w, low)
+        weights_b = [_operand(w, low) for w in weights]
         g_buf = ys.new_empty(T, B, 4 * H)
         g_y_all = torch.empty_like(ys)  # the total gradient wrt each output pose
         g_pre = [torch.empty_like(a) for a in acts]
@@ -295,30 +371,33 @@ class _AutoregressiveDecode(torch.autograd.Function):
         g_y[T - 1].copy_(g_in_y[T - 1])
         carry = None  # d/dh_t from step t + 1 except through the MLP; becomes d/dh_t in place
         for t in range(T - 1, -1, -1):
-            g, w = g_y[t], out_w
+            g, w = g_y[t], out_w_b
             for k in range(L - 1, -1, -1):
-                g = _tanh_backward(torch.mm(g, w, out=pre[k][t]), act[k][t], grad_input=pre[k][t])
-                w = weights[k]
-            g = torch.mm(g, w) if carry is None else carry.addmm_(g, w)
+                g = _tanh_backward(_product_into(pre[k][t], g, w, low), act[k][t],
+                                   grad_input=pre[k][t])  # fmt: skip
+                w = weights_b[k]
+            g = _product(g, w, low) if carry is None else _add_product(carry, g, w, low)
             _gru_step_backward(g, h[t], qc, gc, t)
-            carry = g.mul_(qc.u[t]).addmm_(gc.h[t], w_hh)
+            carry = _add_product(g.mul_(qc.u[t]), gc.h[t], w_hh_b, low)
             if t and ctx.delta:
-                torch.add(g_in_y[t - 1], g_y[t], out=g_y[t - 1]).addmm_(gc.x[t], w_x_p)
+                _add_product(torch.add(g_in_y[t - 1], g_y[t], out=g_y[t - 1]), gc.x[t], w_x_p,
+                             low)  # fmt: skip
             elif t:
-                torch.addmm(g_in_y[t - 1], gc.x[t], w_x_p, out=g_y[t - 1])
-        g_x0 = torch.mm(gc.x[0], w_x_p)
+                _add_product(g_y[t - 1].copy_(g_in_y[t - 1]), gc.x[t], w_x_p, low)
+        g_x0 = _product(gc.x[0], w_x_p, low)
         if ctx.delta:
             g_x0.add_(g_y[0])
         layer_inputs = [hs[1:], *acts]
-        d_out_w = _rows(g_y_all).t() @ _rows(layer_inputs[-1])
+        d_out_w = _product(_rows(g_y_all).t(), _rows(layer_inputs[-1]), low)
         d_out_b = _rows(g_y_all).sum(0)
         d_mlp: list[torch.Tensor] = []
         for k in range(L):
-            d_mlp += [_rows(g_pre[k]).t() @ _rows(layer_inputs[k]), _rows(g_pre[k]).sum(0)]
+            d_mlp += [_product(_rows(g_pre[k]).t(), _rows(layer_inputs[k]), low),
+                      _rows(g_pre[k]).sum(0)]  # fmt: skip
         g_rows = g_buf.view(T * B, 4 * H)
-        d_w_hh = g_rows[:, H:].t() @ _rows(hs[:-1])
+        d_w_hh = _product(g_rows[:, H:].t(), _rows(hs[:-1]), low)
         x_prev = torch.cat([x0.unsqueeze(0), ys[:-1]], dim=0)
-        d_w_x = (g_rows[:, : 3 * H].t() @ _rows(x_prev)).roll(-H, 0)
+        d_w_x = _product(g_rows[:, : 3 * H].t(), _rows(x_prev), low).roll(-H, 0)
         sums = g_buf.sum(0)  # (B, 4H)
         d_z_proj = (g_buf[..., : 3 * H] if ctx.per_step_input else sums[:, : 3 * H]).roll(-H, -1)
         return (g_x0, d_z_proj, carry, d_w_x, d_w_hh, sums[:, H:].sum(0), d_out_w, d_out_b,

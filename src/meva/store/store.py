@@ -184,7 +184,9 @@ def run_stage(
         else:
             artifact.path.mkdir(parents=True, exist_ok=True)
             artifact.write_config(plain, upstream)
-        return _compute(artifact, fn, outcome, upstream, data_fingerprints or {})
+        return _compute(
+            artifact, fn, outcome, upstream, data_fingerprints or {}, plain.get("precision")
+        )
 
 
 def _compute(
@@ -193,6 +195,7 @@ def _compute(
     outcome: Outcome,
     upstream: Mapping[str, str],
     data_fingerprints: Mapping[str, str],
+    precision: str | None,
 ) -> StageResult:
     resume = outcome is Outcome.RESUMED
     stale = artifact.remove_temp_files()
@@ -225,6 +228,8 @@ def _compute(
     provenance.update(
         stage=artifact.stage, key=artifact.key, upstream=dict(upstream), resumed=resume
     )
+    if precision is not None:  # the config's resolved precision (meva.precision)
+        provenance["precision"] = precision
     artifact.write_json(PROVENANCE_NAME, provenance)
     artifact.mark_done()
     log.info("%s %s done in %.1f s", artifact.stage, artifact.key, wall_time_s)

@@ -49,6 +49,7 @@ from meva.geometry.rotations import rot6d_to_rotmat
 from meva.models.meva import MEVA
 from meva.models.vibe import VIBE
 from meva.plain_config import plain
+from meva.precision import run_precision
 from meva.store import atomic_write
 from meva.training.video_model import load_video_model
 from meva.training.video_module import predict_sequence, sequence_outputs
@@ -168,6 +169,7 @@ def _predict_one(
     with_verts: bool,
     chunk_size: int,
     with_vme: bool,
+    precision: str,
 ) -> tuple[dict[str, torch.Tensor], torch.Tensor | None, torch.Tensor | None]:
     """One sequence through the model under ``protocol``: (the stitched outputs, the VME's
     common-14 joints when ``with_vme``, the ground-truth vertices when ``with_verts``)."""
@@ -176,7 +178,8 @@ def _predict_one(
     with torch.no_grad():
         stitched = predict_sequence(model, features, protocol.window, protocol.overlap,
                                     protocol.seam, chunk_size,
-                                    extra=("vme_pose_6d",) if with_vme else ())  # fmt: skip
+                                    extra=("vme_pose_6d",) if with_vme else (),
+                                    precision=precision)  # fmt: skip
         out = sequence_outputs(body, stitched, post, with_vertices=with_verts)
         vme = _coarse_joints(body, stitched, post) if with_vme else None
         gt_verts = None
@@ -206,6 +209,7 @@ def evaluate_sequences(
     chunk_size: int = 32,
     progress: bool = False,
     coarse: bool = False,
+    precision: str = "fp32",
 ) -> dict[str, Any]:
     """Run ``model`` (eval mode) over whole ``sequences`` under ``protocol`` (windows, seams,
     post-filter) and score them. Returns ``metrics`` (MPJPE, PA-MPJPE, ACC-ERR, …; ``pve`` when
@@ -221,7 +225,8 @@ def evaluate_sequences(
     result also has ``coarse_fine``: per sequence with common-14 labels ``gt_joints``
     (NaN on excluded frames), ``vme_joints`` (:func:`_coarse_joints`: stitched like the output)
     and ``mrr_joints`` (the final output, the joints scored under ``joint_set=common14``), each
-    (T, 14, 3) float32 in metres."""
+    (T, 14, 3) float32 in metres. ``precision`` (resolved, :mod:`meva.precision`) is the
+    network's; the card ends with it; outputs, body model and metrics are fp32/fp64 either way."""
     if protocol.joint_set not in ("common14", "smpl24"):
         raise ValueError(
             f"eval.joint_set={protocol.joint_set!r}: the video models are scored on common14 or "
@@ -249,7 +254,7 @@ def evaluate_sequences(
         seq = _leading(seq, scored)
         gt = getattr(seq, key)
         out, vme, gt_verts = _predict_one(model, seq, protocol, post, with_verts, chunk_size,
-                                          "vme_" in tallies)  # fmt: skip
+                                          "vme_" in tallies, precision)  # fmt: skip
         _add_motion(tallies, seq, protocol, {"": out["joints3d"], "vme_": vme})
         if coarse and seq.joints3d is not None:
             coarse_fine[name] = {"gt_joints": _scored_gt(seq, protocol),
@@ -270,7 +275,7 @@ def evaluate_sequences(
         "per_frame": {k: _per_frame(result.per_frame[k], n) for k, n in frames.items()},
         "n_frames": result.n_frames,
         "n_sequences": result.n_sequences,
-        "card": result.card,
+        "card": f"{result.card} | precision={precision}",
         "pve": "computed" if with_verts else "not computed: some sequences have no SMPL labels",
     }
     if coarse:
@@ -400,7 +405,7 @@ def run_eval_stage(
             raise ValueError(f"test set {name!r} has no sequences")
         started = time.perf_counter()
         results[name] = evaluate_sequences(model, part.sequences, protocol, chunk, progress=True,
-                                           coarse=coarse)  # fmt: skip
+                                           coarse=coarse, precision=run_precision(cfg))  # fmt: skip
         results[name]["seconds"] = time.perf_counter() - started
         m = results[name]["metrics"]
         log.info("test %s: MPJPE %.1f, PA-MPJPE %.1f, ACC-ERR %.2f (%s)", name, m["mpjpe"],

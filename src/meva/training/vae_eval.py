@@ -47,6 +47,7 @@ from meva.models.vae import MotionVAE
 from meva.motion.augment import RootMode, sample_root_rotation
 from meva.motion.clip import MotionClip
 from meva.motion.windows import ValidationWindows
+from meva.precision import inference_precision
 
 log = logging.getLogger(__name__)
 
@@ -180,8 +181,11 @@ class PCAReference:
 
 
 @torch.no_grad()
-def reconstruct(model: MotionVAE, rot6d: torch.Tensor, batch_size: int = 256) -> torch.Tensor:
-    """VAE reconstructions (N, W, 144) with z = μ; VAErec gets each window's first frame."""
+def reconstruct(
+    model: MotionVAE, rot6d: torch.Tensor, batch_size: int = 256, precision: str = "fp32"
+) -> torch.Tensor:
+    """VAE reconstructions (N, W, 144) with z = μ; VAErec gets each window's first frame.
+    ``precision`` (resolved, :mod:`meva.precision`) is the network's; the output is fp64."""
     was_training = model.training
     model.eval()
     dtype = next(model.parameters()).dtype
@@ -189,7 +193,9 @@ def reconstruct(model: MotionVAE, rot6d: torch.Tensor, batch_size: int = 256) ->
     try:
         for start in range(0, rot6d.shape[0], batch_size):
             x = rot6d[start : start + batch_size].to(dtype)
-            outs.append(model(x).recon.double())
+            with inference_precision(precision, x.device.type):
+                recon = model(x).recon
+            outs.append(recon.double())
     finally:
         model.train(was_training)
     return torch.cat(outs)
@@ -247,12 +253,14 @@ def evaluate_reconstruction(
     body: BodyModel,
     held_out: Sequence[HeldOutWindows],
     pca: PCAReference | None,
+    precision: str = "fp32",
 ) -> dict[str, dict]:
-    """Metrics of the VAE and the references on every held-out split (see the module doc)."""
+    """Metrics of the VAE (run at ``precision``) and the references on every held-out split
+    (see the module doc); the metrics themselves are computed in fp64."""
     results: dict[str, dict] = {}
     for windows in held_out:
         gt = _joints(body, windows.rot6d, windows)
-        recons = {"vae": reconstruct(model, windows.rot6d),
+        recons = {"vae": reconstruct(model, windows.rot6d, precision=precision),
                   "static_oracle": static_oracle(windows.rot6d)}  # fmt: skip
         if pca is not None:
             recons["pca"] = pca.reconstruct(windows.rot6d)

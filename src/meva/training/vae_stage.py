@@ -45,6 +45,7 @@ from meva.motion.clip import MotionClip
 from meva.motion.corpus import load_corpus
 from meva.motion.windows import MotionWindows, whole_windows
 from meva.plain_config import plain
+from meva.precision import run_precision, trainer_precision
 from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.vae_eval import (
     PCAReference,
@@ -126,6 +127,7 @@ def _trainer(cfg: DictConfig, out_dir: Path, train_cfg: dict) -> lightning.Train
     ]
     trainer = lightning.Trainer(
         **trainer_cfg,
+        precision=trainer_precision(cfg),
         max_epochs=train_cfg["max_epochs"],
         max_steps=train_cfg["max_steps"],
         check_val_every_n_epoch=train_cfg["check_val_every_n_epoch"],
@@ -200,7 +202,7 @@ def _evaluate(
         pca = PCAReference(fit, model.latent_dim, seed=int(cfg.seed))
         log.info("PCA reference: %d components on %d training windows, %.1f%% of the variance",
                  model.latent_dim, fit.shape[0], 100 * pca.explained)  # fmt: skip
-    results = evaluate_reconstruction(model, body, held_out, pca)
+    results = evaluate_reconstruction(model, body, held_out, pca, run_precision(cfg))
     return {
         "protocol": {
             "joint_set": "common14", "pelvis": "hips_midpoint", "window": window,

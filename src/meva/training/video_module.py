@@ -49,6 +49,7 @@ from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
 from meva.evaluation.windows import run_windowed
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
+from meva.precision import full_precision, inference_precision
 from meva.training.lightning_hooks import TrainingHooks
 from meva.training.optim import adam_optimizer
 from meva.training.video_losses import (
@@ -79,6 +80,7 @@ def predict_sequence(
     seam: str,
     chunk_size: int,
     extra: Sequence[str] = (),
+    precision: str = "fp32",
 ) -> dict[str, torch.Tensor]:
     """One sequence's features (N, D) → ``pose_6d`` (N, 144), ``shape`` (N, 10), ``cam`` (N, 3),
     and each per-frame output named in ``extra`` (e.g. MEVA's coarse ``vme_pose_6d`` (N, 144)).
@@ -86,7 +88,9 @@ def predict_sequence(
     All windows of the sequence run as batches of at most ``chunk_size`` windows; every output is
     stitched the same way, by the seam mode (``blend`` cross-fades the 6D poses, which are
     re-orthonormalised downstream). Runs under ``torch.no_grad()``; the caller sets eval mode.
-    An ``extra`` key the model does not output raises a ValueError naming it.
+    ``precision`` (resolved, :mod:`meva.precision`): ``bf16-mixed`` runs the network under bf16
+    autocast; the outputs are fp32 either way. An ``extra`` key the model does not output raises
+    a ValueError naming it.
     """
     if not isinstance(features, torch.Tensor) or features.dim() != 2:
         got = tuple(features.shape) if isinstance(features, torch.Tensor) else type(features)
@@ -94,12 +98,13 @@ def predict_sequence(
     keys = tuple(dict.fromkeys((*_STITCHED, *extra)))
 
     def run(batch: torch.Tensor) -> dict[str, torch.Tensor]:
-        out = model(batch, with_smpl24=False)
+        with inference_precision(precision, batch.device.type):
+            out = model(batch, with_smpl24=False)
         missing = [k for k in keys if k not in out]
         if missing:
             raise ValueError(f"predict_sequence: {type(model).__name__} outputs no {missing} "
                              f"(it outputs {sorted(out)})")  # fmt: skip
-        return {k: out[k] for k in keys}
+        return {k: out[k].float() for k in keys}
 
     return run_windowed(run, features, window, overlap, seam, chunk_size)
 
@@ -114,20 +119,22 @@ def sequence_outputs(
     ``pose_aa`` (N, 24, 3), ``shape``, ``cam``, ``joints3d`` (N, 14, 3), ``joints3d_smpl24``
     (N, 24, 3) and, with ``with_vertices``, ``vertices`` (N, V, 3), after the rotation
     ``post_filter`` (applied over time to all 24 joints; None = no filter)."""
-    rotmat = rot6d_to_rotmat(predicted["pose_6d"].reshape(-1, 24, 6))
-    if post_filter is not None:
-        rotmat = post_filter(rotmat)
-    shape = predicted["shape"]
-    out = {
-        "rotmat": rotmat,
-        "pose_aa": rotmat_to_aa(rotmat),
-        "shape": shape,
-        "cam": predicted["cam"],
-        "joints3d": body.common14(rotmat, shape),
-        "joints3d_smpl24": body.joints(rotmat, shape),
-    }
-    if with_vertices:
-        out["vertices"] = body(rotmat, shape).vertices
+    pose_6d = predicted["pose_6d"].float()
+    with full_precision(pose_6d.device.type):  # fp32 also inside Lightning's bf16 validation
+        rotmat = rot6d_to_rotmat(pose_6d.reshape(-1, 24, 6))
+        if post_filter is not None:
+            rotmat = post_filter(rotmat)
+        shape = predicted["shape"].float()
+        out = {
+            "rotmat": rotmat,
+            "pose_aa": rotmat_to_aa(rotmat),
+            "shape": shape,
+            "cam": predicted["cam"].float(),
+            "joints3d": body.common14(rotmat, shape),
+            "joints3d_smpl24": body.joints(rotmat, shape),
+        }
+        if with_vertices:
+            out["vertices"] = body(rotmat, shape).vertices
     return out
 
 

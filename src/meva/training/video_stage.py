@@ -59,6 +59,7 @@ from meva.models.vibe import VIBE
 from meva.motion.corpus import load_corpus
 from meva.motion.windows import MotionWindows
 from meva.plain_config import plain
+from meva.precision import run_precision, trainer_precision
 from meva.store import atomic_write
 from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.eval_stage import evaluate_sequences
@@ -325,6 +326,7 @@ def _trainer(cfg: DictConfig, out_dir: Path, training: Mapping[str, Any]) -> lig
     ]
     return lightning.Trainer(
         **trainer_cfg,
+        precision=trainer_precision(cfg),
         max_epochs=int(training["epochs"]),
         check_val_every_n_epoch=int(training["val_every_n_epochs"]),
         reload_dataloaders_every_n_epochs=1,
@@ -428,7 +430,7 @@ def _export_selected(
     module.load_state_dict(state["state_dict"])
     selected = f"checkpoints/{chosen.name} (epoch {state['epoch']})"
     val = evaluate_sequences(module.model, val_sequences, validation_protocol(seqlen),
-                             training["eval_chunk_size"])  # fmt: skip
+                             training["eval_chunk_size"], precision=run_precision(cfg))  # fmt: skip
     save_video_model(out_dir / MODEL_FILE, module.model, model_cfg, vae_cfg, plain(cfg.body),
                      feature_dim, selected, val["metrics"])  # fmt: skip
     return selected, val

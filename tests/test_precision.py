@@ -131,12 +131,19 @@ def test_inference_precision_leaves_an_enclosing_autocast_alone() -> None:
     assert not torch.is_autocast_enabled("cpu")
 
 
-def test_a_cpu_without_bf16_runs_the_stage_in_fp32(tmp_path: Path) -> None:
-    """The forced fp32 path (conftest: no native bf16): precision=auto trains and evaluates the
-    VAE in fp32, and says so in the stage config and provenance."""
-    pipeline.run(ci_cfg(tmp_path, "vae"))
-    (artifact,) = [p.parent for p in (tmp_path / "runs" / "vae").glob("*/DONE")]
-    assert yaml.safe_load((artifact / "config.yaml").read_text())["config"]["precision"] == "fp32"
-    provenance = json.loads((artifact / "provenance.json").read_text())
-    assert provenance["precision"] == "fp32"
-    assert "cpu_bf16" in provenance["platform"]
+def test_a_cpu_without_bf16_runs_every_stage_in_fp32(tmp_path: Path) -> None:
+    """The forced fp32 path (conftest: no native bf16): precision=auto trains and evaluates in
+    fp32, and every stage says so in its config and provenance; the VAE's protocol and the
+    eval stage's card name it."""
+    pipeline.run(ci_cfg(tmp_path, "all"))
+    for stage in ("vae", "video", "eval"):
+        (artifact,) = [p.parent for p in (tmp_path / "runs" / stage).glob("*/DONE")]
+        config = yaml.safe_load((artifact / "config.yaml").read_text())["config"]
+        assert config["precision"] == "fp32", stage
+        provenance = json.loads((artifact / "provenance.json").read_text())
+        assert provenance["precision"] == "fp32" and "cpu_bf16" in provenance["platform"]
+        metrics = json.loads((artifact / "metrics.json").read_text())
+        if stage == "vae":
+            assert metrics["protocol"]["precision"] == "fp32"
+        if stage == "eval":
+            assert metrics["protocol"].endswith(" | precision=fp32")

@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable
 
 import torch
+from machine_peak import count_flops, log_fraction, measure_peaks
 
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import aa_to_rotmat
@@ -59,6 +60,7 @@ def main() -> None:
     parser.add_argument("--mesh-frames", type=int, default=1000)
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    peaks = measure_peaks()
     body = BodyModel.builtin()
     gen = torch.Generator().manual_seed(0)
     pose = 0.4 * torch.randn(args.frames, 24, 3, generator=gen)
@@ -78,6 +80,9 @@ def main() -> None:
             torch.set_num_threads(threads)
         mesh_pose = pose[: args.mesh_frames]
         mesh = [_seconds(body, mesh_pose) for _ in range(3)]
+        flops = {"ours": count_flops(lambda: body.joints(pose)),
+                 "reference": count_flops(lambda: reference_joints(body, pose)),
+                 "mesh": count_flops(lambda: body(mesh_pose))}  # fmt: skip
     ratios = [r / o for o, r in zip(ours, ref, strict=True)]
     load = os.getloadavg()[0]
     log.info("torch %s, %d intra-op threads, %d CPUs, load average (1 min) %.2f",
@@ -96,6 +101,9 @@ def main() -> None:
              args.frames, min(c14), statistics.median(c14))  # fmt: skip
     log.info("body(pose) with %d vertices, %d frames: best %.3f s (%.0f frames/s)",
              body.num_vertices, len(mesh_pose), min(mesh), len(mesh_pose) / min(mesh))  # fmt: skip
+    log_fraction("joints", flops["ours"], statistics.median(ours), "fp32", peaks)
+    log_fraction("reference", flops["reference"], statistics.median(ref), "fp32", peaks)
+    log_fraction("mesh", flops["mesh"], min(mesh), "fp32", peaks)
 
 
 if __name__ == "__main__":

@@ -28,11 +28,13 @@ silence_third_party_notices()
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
+from machine_peak import count_flops, log_fraction, measure_peaks  # noqa: E402
 
 from meva.export.predict_stage import run_predict_stage  # noqa: E402
 from meva.geometry.body import build_body_model  # noqa: E402
 from meva.models.vae import MotionVAE  # noqa: E402
 from meva.plain_config import plain  # noqa: E402
+from meva.precision import PRECISIONS, run_precision  # noqa: E402
 from meva.training.video_model import build_video_model, save_video_model  # noqa: E402
 
 log = logging.getLogger("bench_predict")
@@ -45,19 +47,23 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=10_000)
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: default)")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--precision", choices=PRECISIONS, default="auto")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     for name in ("meva.export.predict_stage", "meva.video.predict_input", "meva.store"):
         logging.getLogger(name).setLevel(logging.WARNING)
     if args.threads:
         torch.set_num_threads(args.threads)
+    peaks = measure_peaks()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         with initialize_config_dir(str(CONF), version_base="1.3"):
             cfg = compose("config", overrides=[
                 "experiment=paper", "stage=predict", f"paths.root_dir={tmp}",
                 f"predict.input={tmp}/long.npz", "predict.preview=false",
+                f"precision={args.precision}",
             ])  # fmt: skip
+        precision = run_precision(cfg)
         torch.manual_seed(0)
         body = build_body_model(**plain(cfg.body))
         vae_cfg = dict(plain(cfg.vae.model))
@@ -70,9 +76,11 @@ def main() -> None:
         features = rng.normal(size=(args.frames, dim)).astype(np.float32)
         np.savez(tmp / "long.npz", features=features, fps=30.0)
         log.info("MEVA at paper sizes (%.1f M parameters, D=%d), %d torch threads, %d frames, "
-                 "eval chunk %d windows; load average %s", params, dim, torch.get_num_threads(),
-                 args.frames, cfg.model.training.eval_chunk_size,
-                 " ".join(f"{x:.2f}" for x in os.getloadavg()))  # fmt: skip
+                 "eval chunk %d windows, %s; load average %s", params, dim,
+                 torch.get_num_threads(), args.frames, cfg.model.training.eval_chunk_size,
+                 precision, " ".join(f"{x:.2f}" for x in os.getloadavg()))  # fmt: skip
+        flops = count_flops(lambda: run_predict_stage(cfg, tmp / "count", tmp / "model.pt",
+                                                      "video-bench"))  # fmt: skip
         for r in range(args.repeats):
             out = tmp / f"out{r}"
             start, cpu = time.perf_counter(), time.process_time()
@@ -84,6 +92,7 @@ def main() -> None:
                      r, wall, cpu, args.frames / wall, model_s, args.frames / model_s,
                      (out / "long.npz").stat().st_size / 1e6,
                      (out / "long.bvh").stat().st_size / 1e6, os.getloadavg()[0])  # fmt: skip
+            log_fraction(f"repeat {r}", flops, wall, precision, peaks)
 
 
 if __name__ == "__main__":

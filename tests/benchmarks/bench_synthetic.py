@@ -11,6 +11,8 @@ import argparse
 import logging
 import time
 
+from machine_peak import log_not_gemm_work, measure_peaks
+
 from meva.geometry.body import BodyModel
 from meva.motion.synthetic import synthetic_corpus
 
@@ -24,6 +26,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    peaks = measure_peaks()
     body = BodyModel.builtin()
     subjects = max(1, args.clips // 4)
     times = []
@@ -50,6 +53,7 @@ def main() -> None:
         ", ".join(f"{t:.2f}" for t in times),
         motion / best,
     )
+    log_not_gemm_work("synthetic_corpus", peaks)
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from hydra import compose, initialize_config_dir
+from machine_peak import log_not_gemm_work, measure_peaks
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "src"))
@@ -66,6 +67,7 @@ def main() -> int:
     parser.add_argument("overrides", nargs="*", help="Hydra overrides")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
+    log_not_gemm_work("loading cached batches", measure_peaks())
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
         cfg = compose(
             "config",

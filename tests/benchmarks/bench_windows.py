@@ -23,6 +23,7 @@ import resource
 import time
 
 import torch
+from machine_peak import count_flops, log_fraction, measure_peaks
 from torch import nn
 
 from meva.evaluation.windows import plan_windows, run_windowed
@@ -83,6 +84,7 @@ def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.threads:
         torch.set_num_threads(args.threads)
+    peaks = measure_peaks()
     torch.manual_seed(args.seed)
     model = StandInSTE().eval()
     params = sum(p.numel() for p in model.parameters())
@@ -107,6 +109,8 @@ def main() -> None:
     last = prefix_plan.pieces[-1]
     same = prefix_plan.starts[last.window] + last.local_start if loop_frames < args.frames else None
     diff = (batched[:same] - looped[:same]).abs().max().item()
+    sample = features[: 4 * args.window]  # FLOPs per frame, counted on a sample
+    per_frame = count_flops(lambda: _timed(CountingModel(model), sample, args, 1)) / len(sample)
     peak_rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     log.info("batched (chunk_size=%d): %.1f s, %.0f frames/s, peak %d windows at once (%.1f MiB "
              "of window inputs)", args.chunk_size, t_batched, args.frames / t_batched,
@@ -117,6 +121,8 @@ def main() -> None:
     log.info("throughput ratio batched / loop: %.2fx; max |difference| of outputs on shared "
              "windows: %.2e; output %s; peak RSS %.0f MiB", ratio, diff, tuple(batched.shape),
              peak_rss_mib)  # fmt: skip
+    log_fraction("batched", int(per_frame * args.frames), t_batched, "fp32", peaks)
+    log_fraction("loop", int(per_frame * loop_frames), t_loop, "fp32", peaks)
 
 
 if __name__ == "__main__":

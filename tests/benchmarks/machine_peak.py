@@ -76,6 +76,13 @@ def count_flops(work: Callable[[], object]) -> int:
     return int(counter.get_total_flops())
 
 
+def log_not_gemm_work(name: str, peaks: Peaks) -> None:
+    """For a benchmark whose work is not matrix products (parsing, generation, I/O): say so
+    beside the peak, instead of a fraction that would read as an efficiency."""
+    log.info("%s: not matrix-product work; the GEMM peak (fp32 %.0f, bf16 %.0f GFLOP/s) does not "
+             "bound it", name, peaks.fp32, peaks.bf16)  # fmt: skip
+
+
 def log_fraction(name: str, flops: int, seconds: float, precision: str, peaks: Peaks) -> float:
     """Log (and return) the achieved GFLOP/s of ``flops`` in ``seconds`` as a share of the
     ``precision``'s peak."""

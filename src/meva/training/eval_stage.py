@@ -413,11 +413,12 @@ def run_eval_stage(
         _log_motion(name, m)
     counts = {k: {"n_frames": int(v["n_frames"]), "n_sequences": int(v["n_sequences"])}
               for k, v in results.items()}  # fmt: skip
+    card = f"{protocol.card()} | precision={run_precision(cfg)}"
     summary = {
         "model": meta["model"]["name"],
         "recipe": training_recipe(meta["model"]),
         "selected": meta["selected"],
-        "protocol": protocol.card(),
+        "protocol": card,
         "test": {k: v["metrics"] for k, v in results.items()},
         "counts": counts,
         "val": meta["val_metrics"],
@@ -428,7 +429,7 @@ def run_eval_stage(
     _write_text(out_dir / "per_sequence.json", json.dumps(
         {k: {"per_sequence": v["per_sequence"], "card": v["card"], "pve": v["pve"]}
          for k, v in results.items()}, indent=1))  # fmt: skip
-    _write_text(out_dir / "metrics.md", format_eval_table(summary["test"], protocol.card())
+    _write_text(out_dir / "metrics.md", format_eval_table(summary["test"], card)
                 + f"\nTraining recipe: {summary['recipe']}\n")  # fmt: skip
     _write_text(out_dir / "metrics.json", json.dumps(summary, indent=2))
     return summary

@@ -208,7 +208,7 @@ def _evaluate(
             "joint_set": "common14", "pelvis": "hips_midpoint", "window": window,
             "windows": "non-overlapping whole windows from each clip's start",
             "root": f"random per window ({eval_cfg['root_mode']}), seed {eval_cfg['root_seed']}",
-            "z": "mu", "fps": 30, "units": {"mpjpe": "mm", "pa_mpjpe": "mm",
+            "z": "mu", "fps": 30, "precision": run_precision(cfg), "units": {"mpjpe": "mm", "pa_mpjpe": "mm",
                                             "accel_error": "mm/frame^2", "accel": "mm/frame^2"},
             "static_oracle": "per-joint chordal mean rotation of the window, held",
             "pca": None if pca is None else {"dim": model.latent_dim, "explained": pca.explained},

@@ -1,13 +1,14 @@
-# A folder of BVH mocap files retargeted to SMPL-24 (meva.motion.retarget); default: the CMU
-# clips of the shared data folder. Converted clips are cached under ${paths.cache_dir}/bvh.
+# A folder of BVH mocap files (plain, or compressed .bvh.xz / .bvh.gz / .bvh.bz2: `pattern`
+# matches both) retargeted to SMPL-24 (meva.motion.retarget); default: the CMU clips of the
+# shared data folder. Converted clips are cached under ${paths.cache_dir}/bvh.
 # python src/run.py motion=bvh motion.root=/path/to/bvh_folder
 name: bvh
 root: ${paths.data_dir}/cmu_mocap
 pattern: "**/*.bvh"
-# Conventions JSON (layout of smpl_joint_map.json); null = the nearest smpl_joint_map.json in
-# each file's folder or a parent folder.
+# A user's conventions JSON (layout of src/meva/motion/skeleton_conventions.json), tried before
+# the built-in conventions (daz, mb, max3ds, asf, bandai); null = the built-ins only.
 mapping_file: null
-# Force one convention of the mapping file (daz, mb, max3ds, asf, …); null = detected per file.
+# Force one convention by name (daz, mb, max3ds, asf, bandai, …); null = detected per file.
 convention: null
 # Output frame rate; null keeps the mocap rate (needed by augment.rate_method=stride).
 fps: 30

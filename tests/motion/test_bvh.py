@@ -29,6 +29,7 @@ from meva.motion.resample import resample_clip
 from meva.motion.retarget import (
     CONVERTER_VERSION,
     SMPL_MAP_NAMES,
+    builtin_conventions,
     builtin_target,
     calibration_frames,
     cmu_subject,
@@ -258,12 +259,11 @@ def _posed_joints(body: BodyModel, poses: np.ndarray, trans: np.ndarray) -> np.n
     return joints.numpy()
 
 
-@needs_data
 def test_max3ds_convention_is_detected_and_retargeted(tmp_path: Path, body: BodyModel) -> None:
     path = tmp_path / "131_01.bvh"
     path.write_text(_max3ds_bvh())
     motion = read_bvh(path)
-    conventions = load_conventions(MAP_FILE)
+    conventions = builtin_conventions()
     convention = detect_convention(motion.skeleton, conventions, str(path))
     assert convention.name == "max3ds"
     chains = resolve_chains(motion.skeleton, convention, str(path))
@@ -294,7 +294,7 @@ def test_every_shipped_clip_is_retargeted_within_8_degrees(
     cmu_cache: Path, body: BodyModel
 ) -> None:
     """Acceptance: limb directions of the built-in body vs the BVH's FK, mean < 8° per clip."""
-    conventions = load_conventions(MAP_FILE)
+    conventions = builtin_conventions()
     files = sorted((CMU / "train").glob("*.bvh")) + sorted((CMU / "dev").glob("*.bvh"))
     assert len(files) == 23
     target = builtin_target()
@@ -347,10 +347,14 @@ def test_unknown_skeleton_says_how_to_pass_a_mapping_file(tmp_path: Path) -> Non
     mapping.write_text(json.dumps({"toy": toy}))
     path = tmp_path / "odd.bvh"
     path.write_text(TWO_JOINTS)
-    with pytest.raises(ValueError, match=r"odd\.bvh.*unknown skeleton.*mapping_file="):
+    with pytest.raises(ValueError, match=r"odd\.bvh.*unknown skeleton.*mapping_file=") as err:
         load_bvh(path, mapping_file=mapping)
-    with pytest.raises(FileNotFoundError, match=r"odd\.bvh.*smpl_joint_map\.json.*mapping_file"):
-        load_bvh(path)  # no mapping file next to it or above it
+    # The message names the joints no convention maps and every convention it tried.
+    assert "Joints no convention maps: ['Base', 'Arm']" in str(err.value)
+    for name in ("toy", "daz", "mb", "max3ds", "asf", "bandai"):
+        assert f"{name} (" in str(err.value)
+    with pytest.raises(ValueError, match=r"odd\.bvh.*unknown skeleton.*Tried: .*bandai"):
+        load_bvh(path)  # the built-in conventions only
 
 
 def test_a_user_mapping_file_drives_a_renamed_skeleton(tmp_path: Path, body: BodyModel) -> None:

@@ -12,6 +12,9 @@ Conventions of the format, as this module reads them:
   channels, each channel replaces the matching ``OFFSET`` component (the usual reading: the
   root's position channels are its position in the world).
 - Parents precede their children in file order, so joint ``j``'s parent index is ``< j``.
+- A file may be compressed: ``.bvh.xz``, ``.bvh.gz`` and ``.bvh.bz2`` are decompressed with the
+  standard library (:func:`read_bvh_text`); a truncated or corrupt archive is a ``ValueError``
+  naming the file.
 
 Reading a file *as a motion clip* (retargeted to SMPL-24) is :func:`meva.motion.retarget.load_bvh`:
 this module knows the format only, so it depends on nothing else in meva.
@@ -19,7 +22,11 @@ this module knows the format only, so it depends on nothing else in meva.
 
 from __future__ import annotations
 
+import bz2
+import gzip
+import lzma
 import os
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,19 +34,43 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 __all__ = [
+    "BVH_SUFFIXES",
     "BvhJoint",
     "BvhMotion",
     "BvhSkeleton",
+    "bvh_stem",
+    "decompress_bvh",
     "end_site_positions",
     "forward_kinematics",
+    "is_bvh_file",
     "local_rotations",
     "local_translations",
     "parse_bvh",
     "read_bvh",
+    "read_bvh_text",
 ]
 
 _ROTATION_CHANNELS = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
 _POSITION_CHANNELS = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
+# Compression suffix → (format name, decompressor of the whole file's bytes).
+_DECOMPRESSORS = {".xz": ("xz", lzma.decompress), ".gz": ("gzip", gzip.decompress),
+                  ".bz2": ("bzip2", bz2.decompress)}  # fmt: skip
+BVH_SUFFIXES: tuple[str, ...] = (".bvh", *(f".bvh{s}" for s in _DECOMPRESSORS))
+
+
+def is_bvh_file(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is named like a BVH file, plain or compressed (see :data:`BVH_SUFFIXES`)."""
+    return Path(path).name.lower().endswith(BVH_SUFFIXES)
+
+
+def bvh_stem(path: str | os.PathLike) -> str:
+    """The clip name of a BVH file: its name without ``.bvh`` and a compression suffix
+    (``02_01.bvh`` and ``02_01.bvh.xz`` are both ``02_01``)."""
+    name = Path(path).name
+    for suffix in sorted(BVH_SUFFIXES, key=len, reverse=True):
+        if name.lower().endswith(suffix):
+            return name[: -len(suffix)]
+    return Path(path).stem
 
 
 @dataclass(frozen=True)
@@ -268,12 +299,34 @@ def parse_bvh(text: str, where: str = "<string>") -> BvhMotion:
     return BvhMotion(skeleton=skeleton, values=values, frame_time=frame_time, path=where)
 
 
-def read_bvh(path: str | os.PathLike) -> BvhMotion:
-    """Read and parse the BVH file at ``path`` (FileNotFoundError if it does not exist)."""
+def decompress_bvh(content: bytes, path: str | os.PathLike) -> str:
+    """The BVH text of a file's raw ``content``, decompressed by the suffix of ``path``
+    (``.xz``, ``.gz``, ``.bz2``; anything else is read as it is); a truncated or corrupt
+    archive raises a ValueError naming ``path``."""
+    suffix = Path(path).suffix.lower()
+    if suffix in _DECOMPRESSORS:
+        kind, decompress = _DECOMPRESSORS[suffix]
+        try:
+            content = decompress(content)
+        except (lzma.LZMAError, OSError, EOFError, ValueError, zlib.error) as err:
+            raise ValueError(
+                f"{path}: truncated or corrupt {kind} file, cannot decompress it ({err})"
+            ) from None
+    return content.decode("utf-8", errors="replace")
+
+
+def read_bvh_text(path: str | os.PathLike) -> str:
+    """The text of the BVH file at ``path``, plain or compressed (FileNotFoundError if absent)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"BVH file not found: {path}")
-    return parse_bvh(path.read_text(encoding="utf-8", errors="replace"), where=str(path))
+    return decompress_bvh(path.read_bytes(), path)
+
+
+def read_bvh(path: str | os.PathLike) -> BvhMotion:
+    """Read and parse the BVH file at ``path``, plain or compressed (``.bvh.xz``, ``.bvh.gz``,
+    ``.bvh.bz2``); FileNotFoundError if it does not exist."""
+    return parse_bvh(read_bvh_text(path), where=str(path))
 
 
 def local_rotations(motion: BvhMotion) -> np.ndarray:

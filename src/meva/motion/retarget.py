@@ -4,30 +4,36 @@ Why global rotations: the BVH conventions' rest poses differ from SMPL's (legs ~
 down), so local Euler angles cannot be copied. For each SMPL joint ``j`` driven by BVH joint
 ``b`` (the last joint of its mapped chain; a chain's dummy joints are composed by forward
 kinematics), the SMPL global rotation is ``G_smpl_j(t) = G_bvh_b(t) @ A_j``, where the constant
-alignment ``A_j`` maps the SMPL rest pose onto the BVH rest pose:
+alignment ``A_j`` maps the SMPL rest pose onto the BVH skeleton's T-pose. That T-pose is the
+file's all-zero pose for the CMU conventions; a convention whose all-zero pose is not one (Bandai:
+every bone along its joint's local x axis) lists each joint's global frame in it
+(``rest_frames``), ``F_b``, and ``A_j = F_b⁻¹ W_j`` where ``W_j``, computed between the two T-poses
+in the world frame, is:
 
 - limb joints: the smallest rotation taking the SMPL rest bone direction (``j`` → its nearest
-  mapped descendant) onto the BVH one (swing only, so the twist of both rests agrees);
+  mapped descendant) onto the BVH one (swing only, so the twist of both T-poses agrees);
 - the pelvis and spine3 (branching joints): the rotation between two-vector frames, primary
   axis up the trunk (hips' midpoint → neck; spine3 → neck) and secondary axis across the body
   (right hip → left hip; right shoulder → left shoulder);
 - a joint whose SMPL child has no BVH joint (Daz's toes, fingers) uses the BVH joint's own
-  End Site or children's mean as the child's stand-in; a SMPL leaf uses its parent's ``A``.
+  End Site or children's mean as the child's stand-in; a SMPL leaf uses its parent's ``W``.
 
 SMPL joints without a BVH joint (``null`` in the map) get the identity local rotation. The local
 rotations are then ``G_parent⁻¹ G_j``, converted to axis-angle. Units: the BVH skeleton is scaled
-so that its height (ankle → knee → hip along the legs, plus hips → head vertically, in the rest
-pose) equals the same measure of the SMPL rest joints, which turns any file unit (cm, inches,
+so that its height (ankle → knee → hip along the legs, plus hips → head vertically, in the
+T-pose) equals the same measure of the SMPL rest joints, which turns any file unit (cm, inches,
 CMU's ASF units, cm/128) into metres of the target body. Root translation: the SMPL hips'
 midpoint follows the scaled BVH hips' midpoint; the floor is put at y = 0 by shifting the clip
 so the 5th percentile of each frame's lowest foot joint (ankles, toes) stands as high above the
 floor as in the target's rest pose (CMU floors are not all at y = 0). Both worlds are +Y up,
-+X towards the subject's left (all four CMU conventions; see ``smpl_joint_map.json``).
++X towards the subject's left (all five conventions of ``skeleton_conventions.json``, the
+tables the project carries: daz, mb, max3ds, asf and bandai; :func:`builtin_conventions`).
 
 Calibration frames (a T-pose frame 0 and the converter's blend out of it) are detected as the
 leading run of frames whose pose speed — the fastest mapped joint's rotation to the next frame —
 exceeds both 1.5 times the clip's median and :data:`CALIBRATION_MIN_SPEED`, within the first
-:data:`CALIBRATION_MAX_SECONDS`; ``skip_frames`` overrides the detection.
+:data:`CALIBRATION_MAX_SECONDS`; ``skip_frames`` overrides the detection, and a convention with
+``"calibration_frames": false`` (Bandai's post-processed clips) skips it.
 """
 
 from __future__ import annotations
@@ -38,7 +44,8 @@ import logging
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -50,6 +57,8 @@ from meva.geometry.joints import SMPL_PARENTS
 from meva.motion.bvh import (
     BvhMotion,
     BvhSkeleton,
+    bvh_stem,
+    decompress_bvh,
     forward_kinematics,
     parse_bvh,
 )
@@ -63,20 +72,22 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 __all__ = [
+    "BUILTIN_CONVENTIONS_FILE",
     "CALIBRATION_MAX_SECONDS",
     "CALIBRATION_MIN_SPEED",
     "CONVERTER_VERSION",
-    "MAPPING_FILE_NAME",
     "SMPL_MAP_NAMES",
     "Convention",
     "RetargetTarget",
+    "builtin_conventions",
     "builtin_target",
     "calibration_frames",
     "cmu_subject",
+    "conventions_for",
     "detect_convention",
-    "find_mapping_file",
     "load_bvh",
     "load_conventions",
+    "reference_positions",
     "resolve_chains",
     "rest_alignment",
     "retarget",
@@ -85,7 +96,7 @@ __all__ = [
 ]
 
 CONVERTER_VERSION = "bvh-retarget-1"
-MAPPING_FILE_NAME = "smpl_joint_map.json"
+BUILTIN_CONVENTIONS_FILE = Path(__file__).with_name("skeleton_conventions.json")
 CALIBRATION_MIN_SPEED = 600.0  # degrees per second: well above the fastest joint of a walk
 CALIBRATION_MAX_SECONDS = 0.1
 FLOOR_PERCENTILE = 5.0
@@ -125,19 +136,37 @@ class Convention:
     chains: tuple[tuple[str, ...], ...]
     aliases: Mapping[str, tuple[str, ...]]
     source: str
+    rest_frames: Mapping[str, tuple[str, str, str]] = field(default_factory=dict)
+    calibration_frames: bool = True
 
     def digest(self) -> str:
         """A content hash of the convention (part of the cache key)."""
-        payload = json.dumps(
-            [self.name, self.root, self.required, self.chains, sorted(self.aliases.items())]
-        )
-        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+        parts: list[object] = [
+            self.name, self.root, self.required, self.chains, sorted(self.aliases.items())
+        ]  # fmt: skip
+        if self.rest_frames:  # absent for the CMU conventions: their digests stay as they were
+            parts.append(sorted(self.rest_frames.items()))
+        if not self.calibration_frames:
+            parts.append("no calibration frames")
+        return hashlib.sha256(json.dumps(parts).encode()).hexdigest()[:16]
+
+    def reference_rotations(self, skeleton: BvhSkeleton) -> np.ndarray:
+        """(J, 3, 3) global rotation of every BVH joint in the T-pose (``rest_frames``; the
+        identity for joints not listed, where the file's all-zero pose is the T-pose)."""
+        out = np.broadcast_to(np.eye(3), (len(skeleton.joints), 3, 3)).copy()
+        names = skeleton.names
+        for name, axes in self.rest_frames.items():
+            i = _lookup(names, name, self.aliases)
+            if i is not None:
+                out[i] = _axes_matrix(axes, f"{self.source}: convention {self.name!r}: {name}")
+        return out
 
 
 def _mapping_hint() -> str:
     return (
-        "Pass a mapping file: load_bvh(path, mapping_file='my_map.json') or the config key "
-        "motion.mapping_file=my_map.json. It is a JSON object like smpl_joint_map.json: "
+        "Pass a mapping file (tried before the built-in conventions): load_bvh(path, "
+        "mapping_file='my_map.json') or the config key motion.mapping_file=my_map.json. It is "
+        "a JSON object like meva/motion/skeleton_conventions.json: "
         '{"<convention>": {"detect": "root \'<RootName>\' with child \'<Joint>\'", "map": '
         '{"pelvis": "<BvhJoint>", "left_hip": ["<DummyJoint>", "<BvhJoint>"], "spine2": null, '
         "...}}}, one entry per SMPL-24 joint name (a list is composed in order, null = none)."
@@ -145,7 +174,8 @@ def _mapping_hint() -> str:
 
 
 def load_conventions(mapping_file: str | os.PathLike) -> dict[str, Convention]:
-    """Read every convention of a mapping JSON (the layout of ``smpl_joint_map.json``)."""
+    """Read every convention of a mapping JSON (the layout of ``skeleton_conventions.json``,
+    which is also that of the CMU data's ``smpl_joint_map.json``)."""
     path = Path(mapping_file)
     data = read_document(path, "json", missing="no such mapping file")
     listed = data.get("smpl_joints")
@@ -189,20 +219,47 @@ def _parse_convention(name: str, entry: object, where: str) -> Convention:
     quoted = re.findall(r"'([^']+)'", str(entry.get("detect", "")))
     root = quoted[0] if quoted else chains[0][0]
     aliases = {k: tuple(v) for k, v in dict(entry.get("aliases", {})).items()}
-    return Convention(name, root, tuple(quoted[1:]), tuple(chains), aliases, where)
-
-
-def find_mapping_file(bvh_path: str | os.PathLike) -> Path:
-    """The nearest ``smpl_joint_map.json`` in the BVH file's folder or one of its parents."""
-    path = Path(bvh_path).resolve()
-    for folder in path.parents:
-        candidate = folder / MAPPING_FILE_NAME
-        if candidate.is_file():
-            return candidate
-    raise FileNotFoundError(
-        f"{bvh_path}: no {MAPPING_FILE_NAME} found in its folder or any "
-        f"parent folder. {_mapping_hint()}"
+    frames = {}
+    for joint, axes in dict(entry.get("rest_frames", {})).items():
+        _axes_matrix(axes, f"{where}: convention {name!r}: rest_frames[{joint!r}]")  # checked
+        frames[str(joint)] = tuple(str(a) for a in axes)
+    calibration = entry.get("calibration_frames", True)
+    if not isinstance(calibration, bool):
+        raise ValueError(
+            f"{where}: convention {name!r}: calibration_frames must be true or false, got "
+            f"{calibration!r}"
+        )
+    return Convention(
+        name, root, tuple(quoted[1:]), tuple(chains), aliases, where, frames, calibration
     )
+
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _axes_matrix(axes: object, where: str) -> np.ndarray:
+    """The rotation whose columns are the signed world axes ``axes`` (e.g. ``["+y", "-x",
+    "+z"]``: local x points along world +Y, local y along -X, local z along +Z)."""
+    ok = isinstance(axes, (list, tuple)) and len(axes) == 3
+    ok = ok and all(isinstance(a, str) and len(a) == 2 and a[0] in "+-" and a[1] in _AXES
+                    for a in axes)  # fmt: skip
+    if not ok:
+        raise ValueError(
+            f"{where}: expected three signed world axes such as ['+y', '-x', '+z'], got {axes!r}"
+        )
+    matrix = np.zeros((3, 3))
+    for column, axis in enumerate(axes):
+        matrix[_AXES[axis[1]], column] = 1.0 if axis[0] == "+" else -1.0
+    if not np.isclose(np.linalg.det(matrix), 1.0):
+        raise ValueError(f"{where}: {list(axes)} is not a right-handed rotation (det != +1)")
+    return matrix
+
+
+@cache
+def builtin_conventions() -> dict[str, Convention]:
+    """The conventions the project carries (``skeleton_conventions.json``: daz, mb, max3ds, asf
+    and bandai); read once per process. Do not modify the returned mapping."""
+    return load_conventions(BUILTIN_CONVENTIONS_FILE)
 
 
 def _lookup(names: Sequence[str], name: str, aliases: Mapping[str, tuple[str, ...]]) -> int | None:
@@ -226,20 +283,42 @@ def detect_convention(
 ) -> Convention:
     """The one convention whose root, detect-rule joints and mapped joints the skeleton has.
 
-    Several matches pick the one mapping the most BVH joints; none raises a ValueError naming
-    ``where``, the closest convention's missing joints, and how to pass a mapping file.
+    Several matches pick one from the first mapping file among them (a user's file is put
+    before the built-ins), then the one mapping the most BVH joints. None raises a ValueError
+    naming ``where``, every convention tried with the joints it missed, and the file's joints
+    that no convention tried maps.
     """
     missing = {name: _missing(skeleton, conv) for name, conv in conventions.items()}
     matches = [name for name, miss in missing.items() if not miss]
     if matches:
-        best = max(matches, key=lambda n: sum(len(c) for c in conventions[n].chains))
+        sources = list(dict.fromkeys(c.source for c in conventions.values()))
+
+        def rank(n: str) -> tuple[int, int]:
+            return sources.index(conventions[n].source), -sum(map(len, conventions[n].chains))
+
+        best = min(matches, key=rank)
         return conventions[best]
-    closest = min(missing, key=lambda n: len(missing[n]))
+    known = {a for conv in conventions.values() for a in _known_names(conv)}
+    unmapped = [n for n in skeleton.names if n not in known]
+    tried = "; ".join(
+        f"{name} ({conventions[name].source}) lacks {_shorten(missing[name])}"
+        for name in sorted(missing, key=lambda n: len(missing[n]))
+    )
     raise ValueError(
         f"{where}: unknown skeleton (root {skeleton.names[0]!r}, {len(skeleton.joints)} joints): "
-        f"no convention of {next(iter(conventions.values())).source} matches; closest is "
-        f"{closest!r}, missing {missing[closest][:8]}. {_mapping_hint()}"
+        f"no convention matches. Joints no convention maps: {_shorten(unmapped)}. Tried: "
+        f"{tried}. {_mapping_hint()}"
     )
+
+
+def _known_names(convention: Convention) -> set[str]:
+    names = {convention.root, *convention.required, *(n for c in convention.chains for n in c)}
+    return names | {a for n in list(names) for a in convention.aliases.get(n, ())}
+
+
+def _shorten(names: Sequence[str], limit: int = 8) -> str:
+    shown = ", ".join(repr(n) for n in names[:limit])
+    return f"[{shown}{f', … ({len(names)} in all)' if len(names) > limit else ''}]"
 
 
 def resolve_chains(
@@ -313,13 +392,27 @@ def _frame(primary: np.ndarray, secondary: np.ndarray) -> np.ndarray:
     return np.stack([e1, e2, np.cross(e1, e2)], axis=1)
 
 
-def _stand_in(skeleton: BvhSkeleton, rest: np.ndarray, joint: int) -> np.ndarray | None:
-    """Mean rest position of a BVH joint's children and End Site (None when it has neither)."""
+def _stand_in(
+    skeleton: BvhSkeleton, rest: np.ndarray, frames: np.ndarray, joint: int
+) -> np.ndarray | None:
+    """Mean T-pose position of a BVH joint's children and End Site (None when it has neither)."""
     points = [rest[c] for c in skeleton.children(joint)]
     end = skeleton.joints[joint].end_site
     if end is not None:
-        points.append(rest[joint] + end)
+        points.append(rest[joint] + frames[joint] @ end)
     return np.mean(points, axis=0) if points else None
+
+
+def reference_positions(skeleton: BvhSkeleton, frames: np.ndarray | None = None) -> np.ndarray:
+    """(J, 3) joint positions (file units) with every joint at its T-pose global rotation
+    ``frames`` (J, 3, 3) (:meth:`Convention.reference_rotations`; None = the all-zero pose)."""
+    if frames is None:
+        return skeleton.rest_positions()
+    pos = np.zeros((len(skeleton.joints), 3))
+    for i, joint in enumerate(skeleton.joints):
+        p = joint.parent
+        pos[i] = joint.offset if p < 0 else pos[p] + frames[p] @ joint.offset
+    return pos
 
 
 def _mean_vector(points: Mapping[int, np.ndarray] | np.ndarray, ends: tuple) -> np.ndarray:
@@ -329,23 +422,30 @@ def _mean_vector(points: Mapping[int, np.ndarray] | np.ndarray, ends: tuple) -> 
 
 
 def rest_alignment(
-    skeleton: BvhSkeleton, chains: Sequence[tuple[int, ...]], rest_joints: np.ndarray
+    skeleton: BvhSkeleton,
+    chains: Sequence[tuple[int, ...]],
+    rest_joints: np.ndarray,
+    frames: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(24, 3, 3) alignments ``A_j`` with ``A_j @ (SMPL rest bone) ∥ (BVH rest bone)``.
+    """(24, 3, 3) alignments ``A_j`` with ``F_b @ A_j @ (SMPL rest bone) ∥ (BVH T-pose bone)``.
 
-    ``rest_joints`` (24, 3) are the SMPL joints in the rest pose (see the module docstring).
+    ``rest_joints`` (24, 3) are the SMPL joints in the rest pose (see the module docstring);
+    ``frames`` (J, 3, 3) the BVH joints' global rotations ``F`` in the T-pose (None: the
+    identity, the all-zero pose is the T-pose). The world-frame correction ``W_j`` (swing or
+    two-vector frame, computed between the two T-poses) gives ``A_j = F_b⁻¹ W_j``.
     """
-    rest = skeleton.rest_positions()
+    frames = np.broadcast_to(np.eye(3), (len(skeleton.joints), 3, 3)) if frames is None else frames
+    rest = reference_positions(skeleton, frames)
     tol = 1e-6 * skeleton_extent(rest)
     drivers = [c[-1] if c else None for c in chains]
     bvh_at = {j: rest[b] for j, b in enumerate(drivers) if b is not None}
-    align = np.empty((NUM_JOINTS, 3, 3))
+    align = np.empty((NUM_JOINTS, 3, 3))  # the world-frame corrections W_j, then A_j
     for j in range(NUM_JOINTS):
         parent_align = align[SMPL_PARENTS[j]] if j else np.eye(3)
         frame = _FRAME_ALIGNED.get(j)
         target = _descendant_target(j, bvh_at, tol)
         children = _smpl_children(j)
-        stand_in = None if drivers[j] is None else _stand_in(skeleton, rest, drivers[j])
+        stand_in = None if drivers[j] is None else _stand_in(skeleton, rest, frames, drivers[j])
         if drivers[j] is None:
             align[j] = parent_align  # unused (identity local rotation)
         elif frame is not None and all(k in bvh_at for ends in frame for e in ends for k in e):
@@ -359,6 +459,8 @@ def rest_alignment(
             align[j] = _swing(rest_joints[children[0]] - rest_joints[j], stand_in - bvh_at[j])
         else:
             align[j] = parent_align
+    mapped = [j for j, b in enumerate(drivers) if b is not None]
+    align[mapped] = np.einsum("jba,jbc->jac", frames[[drivers[j] for j in mapped]], align[mapped])
     return align
 
 
@@ -468,10 +570,16 @@ def retarget(
     chains = resolve_chains(motion.skeleton, convention, where)
     drivers = [c[-1] if c else None for c in chains]
     rest_joints = target.joints
-    align = rest_alignment(motion.skeleton, chains, rest_joints)
+    frames = convention.reference_rotations(motion.skeleton)
+    align = rest_alignment(motion.skeleton, chains, rest_joints, frames)
     glob_r, glob_p = forward_kinematics(motion)
     mapped = sorted({b for b in drivers if b is not None})
-    drop = calibration_frames(glob_r, mapped, motion.fps) if skip_frames is None else skip_frames
+    if skip_frames is not None:
+        drop = skip_frames
+    elif convention.calibration_frames:
+        drop = calibration_frames(glob_r, mapped, motion.fps)
+    else:
+        drop = 0  # a convention whose files have none (Bandai: the detector misfires on some)
     if not 0 <= drop < motion.num_frames:
         raise ValueError(f"{where}: cannot drop {drop} calibration frames of {motion.num_frames}")
     glob_r, glob_p = glob_r[drop:], glob_p[drop:]
@@ -483,7 +591,7 @@ def retarget(
     parents = list(SMPL_PARENTS[1:])
     local[:, 1:] = np.einsum("tjba,tjbc->tjac", smpl_glob[:, parents], smpl_glob[:, 1:])
     poses = Rotation.from_matrix(local.reshape(-1, 3, 3)).as_rotvec().reshape(-1, NUM_JOINTS, 3)
-    bvh_rest = motion.skeleton.rest_positions()
+    bvh_rest = reference_positions(motion.skeleton, frames)
     scale = skeleton_height(rest_joints) / skeleton_height(
         {j: bvh_rest[b] for j, b in enumerate(drivers) if b is not None}
     )
@@ -522,14 +630,16 @@ def load_bvh(
     subject: str | None = None,
     skip_frames: int | None = None,
 ) -> MotionClip:
-    """Read the BVH file at ``path`` and retarget it to a SMPL-24 clip.
+    """Read the BVH file at ``path`` (plain or ``.bvh.xz`` / ``.gz`` / ``.bz2``) and retarget it
+    to a SMPL-24 clip.
 
     Args:
-        mapping_file: conventions JSON (default: the nearest ``smpl_joint_map.json`` in the
-            file's folder or a parent).
-        convention: force a convention of the mapping file (default: detected).
-        cache_dir: where converted clips are cached (keyed by the file's content, this
-            converter's version, the convention, the target and the options); None = off.
+        mapping_file: a conventions JSON (the layout of ``skeleton_conventions.json``) whose
+            conventions are tried before the built-in ones (:func:`builtin_conventions`);
+            None = the built-ins only.
+        convention: force a convention by name (default: detected).
+        cache_dir: where converted clips are cached (keyed by the file's bytes as stored,
+            this converter's version, the conventions, the target and the options); None = off.
         target: the body retargeted onto (default: the built-in body, mean shape).
         target_fps: output frame rate (None keeps the file's own).
         subject: performer id (default: the CMU subject, the number before the underscore).
@@ -538,15 +648,16 @@ def load_bvh(
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"BVH file not found: {path}")
-    mapping = Path(mapping_file) if mapping_file is not None else find_mapping_file(path)
-    conventions = load_conventions(mapping)
+    conventions = conventions_for(mapping_file)
     if convention is not None and convention not in conventions:
         raise ValueError(
-            f"convention: {convention!r} is not in {mapping} (it has {sorted(conventions)})"
+            f"convention: {convention!r} is not a known convention (the built-ins"
+            f"{'' if mapping_file is None else f' and {mapping_file}'} have {sorted(conventions)})"
         )
     content = path.read_bytes()
     target = builtin_target() if target is None else target
-    subject = cmu_subject(path.stem) if subject is None else str(subject)
+    name = bvh_stem(path)
+    subject = cmu_subject(name) if subject is None else str(subject)
     cache = None if cache_dir is None else ClipCache(cache_dir)
     settings = {
         "conventions": sorted(c.digest() for c in conventions.values()),
@@ -555,7 +666,7 @@ def load_bvh(
         "fps": None if target_fps is None else float(target_fps),
         "skip": skip_frames,
         "subject": subject,
-        "name": path.stem,
+        "name": name,
     }
     key = ClipCache.key(content, CONVERTER_VERSION, settings)
     if cache is not None and (cached := cache.load(key)) is not None:
@@ -569,6 +680,17 @@ def load_bvh(
     return clip
 
 
+def conventions_for(mapping_file: str | os.PathLike | None) -> dict[str, Convention]:
+    """The conventions a file is matched against: those of ``mapping_file`` first (they win
+    over a built-in of the same name and over any built-in that also matches), then the
+    built-in ones."""
+    builtin = builtin_conventions()
+    if mapping_file is None:
+        return dict(builtin)
+    user = load_conventions(mapping_file)
+    return {**user, **{k: v for k, v in builtin.items() if k not in user}}
+
+
 def _convert(
     path: Path,
     content: bytes,
@@ -580,11 +702,11 @@ def _convert(
 ) -> MotionClip:
     """Parse ``content`` (the bytes of ``path``) and retarget it with ``chosen`` (None: detect
     the convention among ``conventions``), at the file's own frame rate."""
-    motion = parse_bvh(content.decode("utf-8", errors="replace"), where=str(path))
+    motion = parse_bvh(decompress_bvh(content, path), where=str(path))
     if chosen is None:
         chosen = detect_convention(motion.skeleton, conventions, str(path))
     poses, trans, dropped = retarget(motion, chosen, target, skip_frames)
     log.debug("%s: convention %s, dropped %d calibration frames", path, chosen.name, dropped)
     return MotionClip(
-        poses=poses, trans=trans, fps=motion.fps, source="bvh", subject=subject, name=path.stem
+        poses=poses, trans=trans, fps=motion.fps, source="bvh", subject=subject, name=bvh_stem(path)
     )

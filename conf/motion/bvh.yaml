@@ -14,6 +14,8 @@ convention: null
 fps: 30
 # Leading frames to drop; null = detect the calibration T-pose and its blend-out.
 skip_frames: null
+# Processes converting clips on a cold cache (not part of the run key).
+workers: 2
 # Train/val/test by CMU subject (the number before the underscore): explicit lists, or
 # by: hash (sha256 of "salt:subject" against val_fraction / test_fraction). The default holds
 # out four subjects of the shared folder's train/ clips, all in its Daz convention: val 8, 13

@@ -34,6 +34,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from meva.config_checks import check_video_config
+from meva.plain_config import plain
 from meva.store import RunStore, run_stage, select, stage_key
 from meva.store.artifact import CONFIG_NAME, MANIFEST_NAME, METRICS_NAME, Status
 from meva.store.provenance import fingerprint_files
@@ -48,8 +49,11 @@ TARGETS = ("body", "plan", "all", *STAGE_CHAIN, "predict")
 
 # Config keys that hold machine paths or only change logging: never part of a stage key (the
 # data a path points at enters the key through its fingerprint instead).
-_PATH_KEYS = ("motion.root", "motion.mapping_file", "video.db_dir", "body.model_path",
-              "body.h36m_regressor_path", "predict.input")  # fmt: skip
+_PATH_KEYS = ("motion.root", "motion.mapping_file", "motion.workers", "video.db_dir",
+              "body.model_path", "body.h36m_regressor_path", "predict.input")  # fmt: skip
+# The same keys inside each corpus of a mix (motion.corpora.<name>.corpus.<key>); `workers`
+# (conversion processes) changes no number.
+_CORPUS_KEYS = ("root", "mapping_file", "workers")
 _COSMETIC_TRAINER_KEYS = ("enable_progress_bar", "enable_model_summary", "log_every_n_steps",
                           "num_sanity_val_steps")  # fmt: skip
 
@@ -73,9 +77,17 @@ def _existing(cfg: DictConfig, paths: tuple[str, ...]) -> list[str]:
     return [p for p in paths if OmegaConf.select(cfg, p, default=None) is not None]
 
 
+def _motion_keys(cfg: DictConfig) -> tuple[str, ...]:
+    """Path and performance keys of every corpus of a mixed ``motion`` (``motion.corpora``)."""
+    corpora = OmegaConf.select(cfg, "motion.corpora", default=None) or {}
+    return tuple(f"motion.corpora.{name}.corpus.{key}" for name in corpora
+                 for key in _CORPUS_KEYS)  # fmt: skip
+
+
 def _subset(cfg: DictConfig, include: list[str]) -> dict[str, Any]:
-    """``include`` from ``cfg`` without machine paths and cosmetic trainer flags."""
-    exclude = _existing(cfg, _PATH_KEYS) + _existing(
+    """``include`` from ``cfg`` without machine paths, conversion workers and cosmetic trainer
+    flags."""
+    exclude = _existing(cfg, _PATH_KEYS + _motion_keys(cfg)) + _existing(
         cfg, tuple(f"trainer.{k}" for k in _COSMETIC_TRAINER_KEYS)
     )
     subset = select(cfg, include, exclude=[p for p in exclude if p.split(".")[0] in include])
@@ -92,12 +104,21 @@ def data_fingerprint(cfg: DictConfig, include: list[str]) -> dict[str, str]:
     its config (seeds and knobs), which the key already holds.
     """
     sources = {
-        "motion": ("motion.root", "motion.pattern"),
         "body": ("body.model_path", None),
         "video": ("video.db_dir", None),
         "predict": ("predict.input", None),
     }
     out: dict[str, str] = {}
+    if "motion" in include:
+        from meva.motion.corpus import corpus_files  # scipy, tqdm: only when a stage is planned
+
+        corpora = corpus_files(plain(cfg.motion))
+        hashes: dict[str, Any] = {}
+        for key, root, files in corpora:
+            part = fingerprint_files(files, base=root if root.is_dir() else root.parent)
+            hashes.update(part if key == "motion.root" else {key: part})
+        if hashes:
+            out["motion"] = stage_key("data", hashes, {}).removeprefix("data-")
     for group, (path_key, pattern_key) in sources.items():
         if group not in include:
             continue

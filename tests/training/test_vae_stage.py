@@ -12,6 +12,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from meva.motion.clip import MotionClip
+from meva.motion.corpus import CorpusPart
 from meva.training import vae_stage
 from meva.training.vae_module import check_checkpoint_architecture
 
@@ -48,6 +49,11 @@ def corpus(monkeypatch: pytest.MonkeyPatch) -> dict[str, list[MotionClip]]:
     clips = {"train": [_clip(40, i) for i in range(4)], "val": [_clip(30, 10)],
              "test": [_clip(30, 11), _clip(24, 12)]}  # fmt: skip
     monkeypatch.setattr(vae_stage, "load_corpus", lambda motion, split, cache: clips[split])
+    monkeypatch.setattr(
+        vae_stage,
+        "load_parts",
+        lambda motion, split, cache: [CorpusPart("test", 1.0, clips[split])],
+    )
     return clips
 
 
@@ -169,6 +175,7 @@ def test_init_from_a_file_that_is_no_vae_checkpoint_fails_before_any_data(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr(vae_stage, "load_corpus", lambda *a: pytest.fail("read data first"))
+    monkeypatch.setattr(vae_stage, "load_parts", lambda *a: pytest.fail("read data first"))
     for message, path in _not_a_vae_checkpoint(tmp_path).items():
         cfg = _cfg(tmp_path, f"vae.train.init_from={path}")
         with pytest.raises((ValueError, FileNotFoundError), match=message):
@@ -223,21 +230,42 @@ def test_cotraining_mixes_the_second_corpus_in_at_its_share(
     other = [_clip(60, 20 + i) for i in range(3)]
     seen = []
 
-    def fake_load(motion, split, cache):
-        seen.append((motion["name"], split))
+    def fake_load(motion, split, cache, label=None):
+        seen.append((motion["name"], split, label))
         return other
 
     monkeypatch.setattr(vae_stage, "load_corpus", fake_load)
-    cfg = _cfg(tmp_path, "+cotrain=synthetic", "vae.cotrain.share=0.25")
+    cfg = _cfg(tmp_path, "+cotrain=synthetic", "vae.cotrain.share=0.25", "augment=none")
     augment = vae_stage.AugmentConfig.from_cfg(cfg.augment)
-    clips, weights = vae_stage._add_cotraining(cfg, own, augment, window=12)
-    assert seen == [("synthetic", "train")]
+    parts = [CorpusPart("own", 1.0, own)]
+    clips, weights = vae_stage._training_parts(cfg, parts, augment, window=12)
+    assert seen == [("synthetic", "train", "synthetic")]
     assert clips[:2] == own and len(clips) == 5
+    # The weights of the former _add_cotraining: (1 - share) / own windows, share / theirs.
+    assert weights == [0.75 / 6] * 2 + [0.25 / 15] * 3
     windows = vae_stage.MotionWindows(clips, window=12, epoch_size=4000, clip_weights=weights)
     from_other = np.mean([windows[i]["clip"] >= 2 for i in range(4000)])
     assert abs(from_other - 0.25) < 0.03  # 9 of 15 whole windows are the other's: 0.6 unweighted
-    none_cfg = _cfg(tmp_path)
-    assert vae_stage._add_cotraining(none_cfg, own, augment, window=12) == (own, None)
+    none_cfg = _cfg(tmp_path, "augment=none")
+    assert vae_stage._training_parts(none_cfg, parts, augment, window=12) == (own, None)
     with pytest.raises(ValueError, match=r"vae.cotrain.share: expected a fraction in \(0, 1\)"):
-        vae_stage._add_cotraining(_cfg(tmp_path, "+cotrain=synthetic", "vae.cotrain.share=1.0"),
-                                  own, augment, window=12)  # fmt: skip
+        vae_stage._training_parts(_cfg(tmp_path, "+cotrain=synthetic", "vae.cotrain.share=1.0"),
+                                  parts, augment, window=12)  # fmt: skip
+
+
+def test_mixed_corpora_and_cotraining_share_the_training_windows(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Two corpora of a mix at 0.8 / 0.2, plus co-training at 0.5: 0.4 / 0.1 / 0.5."""
+    big, small = [_clip(60, i) for i in range(4)], [_clip(24, 10 + i) for i in range(2)]
+    other = [_clip(36, 20)]
+    monkeypatch.setattr(vae_stage, "load_corpus", lambda *a, **k: other)
+    cfg = _cfg(tmp_path, "+cotrain=synthetic", "vae.cotrain.share=0.5", "augment=none")
+    augment = vae_stage.AugmentConfig.from_cfg(cfg.augment)
+    parts = [CorpusPart("big", 0.8, big), CorpusPart("small", 0.2, small)]
+    clips, weights = vae_stage._training_parts(cfg, parts, augment, window=12)
+    assert len(clips) == 7
+    windows = vae_stage.MotionWindows(clips, window=12, epoch_size=6000, clip_weights=weights)
+    drawn = np.array([windows[i]["clip"] for i in range(6000)])
+    shares = [np.mean(drawn < 4), np.mean((drawn >= 4) & (drawn < 6)), np.mean(drawn == 6)]
+    np.testing.assert_allclose(shares, [0.4, 0.1, 0.5], atol=0.03)  # unweighted: 0.74/0.15/0.11

@@ -42,7 +42,14 @@ from torch.utils.data import DataLoader, DistributedSampler
 from meva.geometry.body import build_body_model
 from meva.motion.augment import AugmentConfig, augment_corpus
 from meva.motion.clip import MotionClip
-from meva.motion.corpus import load_corpus
+from meva.motion.corpus import (
+    CorpusPart,
+    corpus_label,
+    describe_split,
+    load_corpus,
+    load_parts,
+    part_weights,
+)
 from meva.motion.windows import MotionWindows, whole_windows
 from meva.plain_config import plain
 from meva.training.distributed import is_follower, writes_stage_files
@@ -173,13 +180,20 @@ class _WindowData(lightning.LightningDataModule):
         return DataLoader(items, batch_size=self.batch_size, shuffle=False)
 
 
-def _load_splits(cfg: DictConfig, eval_splits: Sequence[str]) -> dict[str, list[MotionClip]]:
+def _load_splits(
+    cfg: DictConfig, eval_splits: Sequence[str]
+) -> tuple[list[CorpusPart], dict[str, list[MotionClip]]]:
+    """The training split by corpus (one part unless ``motion`` is a mix) and every split's
+    clips (the held-out ones a mix's corpora give, concatenated)."""
     cache = cfg.paths.get("cache_dir") if "paths" in cfg else None
     motion = plain(cfg.motion)
     needed = ["train", *[s for s in eval_splits if s != "train"]]
     if "val" not in needed:
         needed.append("val")
-    return {split: load_corpus(motion, split, cache) for split in needed}
+    train = load_parts(motion, "train", cache)
+    clips = {"train": [c for part in train for c in part.clips]}
+    clips |= {split: load_corpus(motion, split, cache) for split in needed if split != "train"}
+    return train, clips
 
 
 def _evaluate(
@@ -215,39 +229,61 @@ def _evaluate(
     }  # fmt: skip
 
 
-def _add_cotraining(
-    cfg: DictConfig, train_clips: list[MotionClip], augment: AugmentConfig, window: int
-) -> tuple[list[MotionClip], list[float] | None]:
-    """``train_clips`` plus the augmented train split of ``vae.cotrain.corpus`` (none: as they
-    are), and clip weights that draw ``vae.cotrain.share`` of the windows from the latter."""
+def _cotraining_part(cfg: DictConfig, augment: AugmentConfig, seed: int) -> CorpusPart | None:
+    """The augmented train split of ``vae.cotrain.corpus`` with its share (None: no co-training)."""
     cotrain = plain(cfg.vae.get("cotrain")) or {}
     corpus, share = cotrain.get("corpus"), float(cotrain.get("share", 0.0))
     if corpus is None:
-        return train_clips, None
+        return None
     if not 0.0 < share < 1.0:
         raise ValueError(f"vae.cotrain.share: expected a fraction in (0, 1), got {share}")
     cache = cfg.paths.get("cache_dir") if "paths" in cfg else None
-    extra = augment_corpus(load_corpus(corpus, "train", cache), augment, seed=int(cfg.seed) + 1)
-    _check_window_coverage(extra, window, f"vae.cotrain={cotrain.get('name')} training clips")
-    own, other = whole_windows(train_clips, window).sum(), whole_windows(extra, window).sum()
-    log.info("Co-training <vae.cotrain=%s>: %d clips (%d windows) beside %d (%d windows), "
-             "%.0f%% of the training windows drawn from them", cotrain.get("name"), len(extra),
-             other, len(train_clips), own, 100 * share)  # fmt: skip
-    weights = [(1.0 - share) / own] * len(train_clips) + [share / other] * len(extra)
-    return [*train_clips, *extra], weights
+    name = str(cotrain.get("name"))
+    extra = augment_corpus(load_corpus(corpus, "train", cache, label=name), augment, seed=seed)
+    return CorpusPart(f"vae.cotrain={name}", share, extra)
+
+
+def _training_parts(
+    cfg: DictConfig, train: Sequence[CorpusPart], augment: AugmentConfig, window: int
+) -> tuple[list[MotionClip], list[float] | None]:
+    """Augmented training clips of every corpus (``motion``'s parts, then ``vae.cotrain``'s) and
+    the clip weights that draw each corpus's share of the windows (None: one corpus, uniform).
+
+    Part k is augmented with seed ``cfg.seed + k``; co-training scales ``motion``'s shares by
+    ``1 - vae.cotrain.share``.
+    """
+    seed = int(cfg.seed)
+    parts = [
+        CorpusPart(p.name, p.share, augment_corpus(p.clips, augment, seed=seed + k))
+        for k, p in enumerate(train)
+    ]
+    for part in parts:
+        _check_window_coverage(part.clips, window, f"augment={augment.name} training clips of "
+                               f"motion={part.name}")  # fmt: skip
+    extra = _cotraining_part(cfg, augment, seed + len(parts))
+    if extra is not None:
+        _check_window_coverage(extra.clips, window, f"{extra.name} training clips")
+        parts = [CorpusPart(p.name, p.share * (1.0 - extra.share), p.clips) for p in parts]
+        parts.append(extra)
+    windows = [float(whole_windows(p.clips, window).sum()) for p in parts]
+    if len(parts) > 1:
+        log.info("Training corpora: %s", "; ".join(
+            f"{p.name}: {len(p.clips)} clips ({w:.0f} windows), {100 * p.share:.0f}% of the "
+            "training windows" for p, w in zip(parts, windows, strict=True)))  # fmt: skip
+    return [c for p in parts for c in p.clips], part_weights(parts, windows)
 
 
 def _build_data(
     cfg: DictConfig, window: int, train_cfg: dict, eval_cfg: dict
 ) -> tuple[dict[str, list[MotionClip]], list[MotionClip], MotionWindows, torch.Tensor]:
     """Corpus splits, augmented training clips, training windows and validation windows."""
-    clips = _load_splits(cfg, eval_cfg["splits"])
+    train_parts, clips = _load_splits(cfg, eval_cfg["splits"])
+    label = corpus_label(plain(cfg.motion))
     for split, split_clips in clips.items():
-        _check_window_coverage(split_clips, window, f"motion={cfg.motion.name} split {split}")
+        log.info("%s", describe_split(split_clips, label, split, window))
+        _check_window_coverage(split_clips, window, f"motion={label} split {split}")
     augment = AugmentConfig.from_cfg(cfg.augment)
-    train_clips = augment_corpus(clips["train"], augment, seed=int(cfg.seed))
-    _check_window_coverage(train_clips, window, f"augment={augment.name} training clips")
-    train_clips, weights = _add_cotraining(cfg, train_clips, augment, window)
+    train_clips, weights = _training_parts(cfg, train_parts, augment, window)
     train_windows = MotionWindows(train_clips, window=window,
                                   epoch_size=int(train_cfg["epoch_size"]), seed=int(cfg.seed),
                                   time_reverse_prob=augment.time_reverse_prob,

@@ -90,6 +90,47 @@ def test_a_truncated_or_corrupt_archive_names_the_file(tmp_path: Path, suffix: s
         read_bvh(junk)
 
 
+SIX_CHANNELS = """HIERARCHY
+ROOT joint_Root
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Hips
+  {
+    OFFSET 0 90 0
+    CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+    JOINT Leg
+    {
+      OFFSET 10 0 0
+      CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+      End Site
+      {
+        OFFSET 0 0 0
+      }
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.0333333
+1 2 3 0 0 0 5 91 -7 90 0 0 10 0 0 0 0 0
+1 2 3 0 0 0 6 92 -8 90 0 0 20 0 0 0 0 0
+"""
+
+
+def test_every_joint_s_position_channels_are_honoured() -> None:
+    """Bandai's layout: 6 channels on every joint. The root's and Hips' position channels place
+    them (Hips relative to the root, replacing its OFFSET); a limb's position channels replace
+    its OFFSET too (constant in the real files, changed here to see that they are read)."""
+    from meva.motion.bvh import parse_bvh
+
+    motion = parse_bvh(SIX_CHANNELS, "six.bvh")
+    _, pos = forward_kinematics(motion)
+    np.testing.assert_allclose(pos[:, 1], [[6, 93, -4], [7, 94, -5]], atol=1e-9)
+    # Hips turned 90° about z: the leg's x offset (10, then 20 from its channel) points along +y.
+    np.testing.assert_allclose(pos[:, 2], [[6, 103, -4], [7, 114, -5]], atol=1e-9)
+
+
 @needs_bandai
 def test_bandai_clips_are_detected_and_retargeted_within_2_degrees(body: BodyModel) -> None:
     """Acceptance: limb directions vs the BVH's FK, mean ≤ 2° per clip, 24 clips of both sets;

@@ -126,12 +126,12 @@ def _accelerator() -> dict[str, Any]:
     torch = sys.modules.get("torch")  # never import torch just to describe it
     if torch is None:
         return {}
+    from meva.precision import hardware_bf16  # imports torch: only once it is loaded
     info: dict[str, Any] = {
         "torch_cuda": torch.version.cuda,
         "torch_threads": torch.get_num_threads(),
         "cpu_capability": torch.backends.cpu.get_cpu_capability(),
-        "cpu_bf16": bool(torch.backends.mkldnn.is_available()
-                         and torch.ops.mkldnn._is_mkldnn_bf16_supported()),
+        "cpu_bf16": hardware_bf16("cpu"),
     }  # fmt: skip
     if torch.cuda.is_available():
         info["devices"] = [torch.cuda.get_device_name(i) for i in range(torch.cuda.device_count())]

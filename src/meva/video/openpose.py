@@ -13,7 +13,8 @@ Repairs, each logged: with several people in a frame the **largest track** is ke
 linked frame to frame by the nearest box centre; the track covering the most box area wins);
 frames where the person is missing (no file for a frame number, no person, no confident joint)
 are filled by linear interpolation between the neighbouring detected frames and flagged in
-``filled``; a gap longer than ``max_gap`` frames is refused.
+``filled``; a gap longer than ``max_gap`` frames is refused (the repairs of every detector's
+track, :func:`meva.video.keypoint_track.repair_track`).
 """
 
 from __future__ import annotations
@@ -22,13 +23,12 @@ import json
 import logging
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from meva.geometry.joints import COMMON14_NAMES
-from meva.video.camera import bbox_from_keypoints
+from meva.video.keypoint_track import KeypointTrack, repair_track
 
 __all__ = ["OPENPOSE_NAMES", "KeypointTrack", "detect_format", "read_openpose_folder"]
 
@@ -76,21 +76,6 @@ _TO_COMMON = {
 # (median over frames); BODY_25B's joint 8, the right elbow, is far from it.
 _MIDHIP_TOLERANCE = 0.1
 _FRAME_NUMBER = re.compile(r"(\d+)(?!.*\d)")
-
-
-@dataclass(frozen=True)
-class KeypointTrack:
-    """One person's keypoints over consecutive frames: ``keypoints`` (T, 14, 3) common-14 image
-    pixels and confidence, ``joints`` (T, J, 3) the detector's own joints, ``bboxes`` (T, 4)
-    ``(cx, cy, w, h)`` pixels (square, VIBE's 1.2 scale), ``frame_ids`` (T,), ``filled`` (T,)
-    True where the frame was interpolated, ``format`` (``body25`` / ``body25b`` / ``coco18``)."""
-
-    keypoints: np.ndarray
-    joints: np.ndarray
-    bboxes: np.ndarray
-    frame_ids: np.ndarray
-    filled: np.ndarray
-    format: str
 
 
 def detect_format(joints: np.ndarray, where: str) -> str:
@@ -203,29 +188,6 @@ def _area(track: dict[int, np.ndarray]) -> float:
     return sum(_box(p)[1] for p in track.values())  # type: ignore[index]
 
 
-def _fill(values: np.ndarray, present: np.ndarray) -> np.ndarray:
-    """Linear interpolation over time (axis 0) of the frames where ``present`` is False."""
-    t = np.arange(len(values))
-    flat = values.reshape(len(values), -1)
-    out = np.empty_like(flat)
-    for c in range(flat.shape[1]):
-        out[:, c] = np.interp(t, t[present], flat[present, c])
-    return out.reshape(values.shape)
-
-
-def _joint_fill(joints: np.ndarray) -> np.ndarray:
-    """Per joint, interpolate undetected (confidence 0) positions from its detected frames;
-    the confidence stays 0 so the model and the plots know."""
-    out = joints.copy()
-    t = np.arange(len(joints))
-    for j in range(joints.shape[1]):
-        seen = joints[:, j, 2] > 0
-        if seen.any() and not seen.all():
-            for c in range(2):
-                out[:, j, c] = np.interp(t, t[seen], joints[seen, j, c])
-    return out
-
-
 def read_openpose_folder(
     folder: str | Path, keypoint_format: str = "auto", max_gap: int = 10, bbox_scale: float = 1.2
 ) -> KeypointTrack:
@@ -293,47 +255,21 @@ def read_openpose_folder(
             f"{folder}: {joints.shape[1]} keypoints per person, but "
             f"keypoint_format={fmt} has {len(OPENPOSE_NAMES[fmt])}"
         )
-    seen = np.flatnonzero(present)
-    lo, hi = int(seen[0]), int(seen[-1]) + 1
-    if lo or hi < count:
-        log.warning(
-            "%s: the person is absent from the first %d and last %d frames; they are "
-            "dropped (frame ids kept)",
-            folder,
-            lo,
-            count - hi,
-        )
-    joints, present = joints[lo:hi], present[lo:hi]
-    gaps = np.diff(np.flatnonzero(present)) - 1
-    if gaps.size and gaps.max() > max_gap:
-        start = int(np.flatnonzero(present)[np.argmax(gaps)]) + lo + first + 1
-        raise ValueError(
-            f"{folder}: the person is missing for {int(gaps.max())} consecutive frames from frame "
-            f"{start}, more than predict.max_gap={max_gap}; split the sequence or raise max_gap"
-        )
-    filled = ~present
-    if filled.any():
-        log.warning(
-            "%s: %d missing frames (longest gap %d) filled by linear interpolation and "
-            "flagged in 'filled'",
-            folder,
-            int(filled.sum()),
-            int(gaps.max()),
-        )
-        joints = _fill(joints, present)
-        joints[filled, :, 2] = 0.0
-    joints = _joint_fill(joints)
-    common = to_common14(joints, fmt)
-    visible = joints[..., 2] > 0
-    visible[filled] = np.abs(joints[filled, :, :2]).sum(axis=-1) > 0
-    bboxes = bbox_from_keypoints(joints[..., :2], bbox_scale, confidence=visible)
-    frame_ids = np.arange(lo, hi) + first
-    log.info("%s: %d frames of OpenPose %s keypoints (%d files)", folder, hi - lo, fmt, len(files))
-    return KeypointTrack(
-        keypoints=common,
-        joints=joints,
-        bboxes=bboxes,
-        frame_ids=frame_ids,
-        filled=filled,
-        format=fmt,
+    track = repair_track(
+        joints,
+        present,
+        lambda j: to_common14(j, fmt),
+        fmt,
+        str(folder),
+        first_frame=first,
+        max_gap=max_gap,
+        bbox_scale=bbox_scale,
     )
+    log.info(
+        "%s: %d frames of OpenPose %s keypoints (%d files)",
+        folder,
+        len(track.frame_ids),
+        fmt,
+        len(files),
+    )
+    return track

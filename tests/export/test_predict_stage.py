@@ -4,8 +4,10 @@ re-import, and the errors for inputs the model cannot read."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import logging
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -166,20 +168,21 @@ def test_a_second_run_reuses_the_predict_artifact(
         ("wide.npz", "features are 19-d, but the model expects D=16"),
         ("empty", "the folder is empty"),
         ("fake.mp4", "named like a video but is not one"),
-        ("real.mp4", "a MP4/MOV video; reading video frames needs a 2D detector"),
+        ("real.mp4", r"real\.mp4: reading a video needs .*pip install -e '\.\[video\]'"),
         ("notes.txt", "not a known input"),
         ("missing.npz", "no such file or folder"),
     ],
 )
 def test_inputs_the_model_cannot_read_fail_naming_the_problem(
-    root: Path, video, name: str, message: str
+    root: Path, video, name: str, message: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    monkeypatch.setitem(sys.modules, "mediapipe", None)  # as without the video extra
     (root / "empty").mkdir(exist_ok=True)
     (root / "fake.mp4").write_text("not a video")
     (root / "real.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(32))
     (root / "notes.txt").write_text("hello")
     cfg = predict_cfg(root, f"predict.input={root}/{name}")
-    with pytest.raises((ValueError, FileNotFoundError), match=message):
+    with pytest.raises((ValueError, FileNotFoundError, ImportError), match=message):
         pipeline.run(cfg)
 
 
@@ -276,4 +279,36 @@ def test_the_real_pose2sim_clip_gives_every_output(root: Path) -> None:
     for name in ("cam03_json_preview.gif", "cam03_json_montage.png", "vibe_output.pkl"):
         assert (folder / name).stat().st_size > 0
     person = json.loads((folder / "metrics.json").read_text())["people"]["cam03_json"]
+    assert person["frames"] == 100 and person["reprojection_px_median"] > 0
+
+
+VIDEO = POSE2SIM.parent / "cam03.mp4"
+
+
+@pytest.mark.data
+@pytest.mark.skipif(
+    importlib.util.find_spec("mediapipe") is None,
+    reason="needs the video extra: pip install -e '.[video]' (mediapipe)",
+)
+@pytest.mark.skipif(not VIDEO.is_file(), reason=f"needs the Pose2Sim video at {VIDEO}")
+def test_the_real_pose2sim_video_through_the_detector_gives_every_output(root: Path) -> None:
+    overrides = (
+        "+ablation=vibe",
+        "+video.features=keypoints",
+        f"predict.input={VIDEO}",
+        "predict.vibe_pickle=true",
+        "predict.preview_max_frames=20",
+    )
+    cfg = predict_cfg(root, *overrides)
+    make_video_artifact(cfg)
+    pipeline.run(cfg)
+    folder = _artifact(root, cfg)
+    out = np.load(folder / "cam03.npz")
+    # The frame rate and the image size come from the container: no predict.fps / image_size.
+    assert out["pose"].shape == (100, 72) and float(out["fps"]) == 60.0
+    assert out["keypoints"].shape == (100, 14, 3) and np.isfinite(out["orig_cam"]).all()
+    assert read_bvh(folder / "cam03.bvh").fps == 60.0
+    for name in ("cam03_preview.gif", "cam03_montage.png", "vibe_output.pkl"):
+        assert (folder / name).stat().st_size > 0
+    person = json.loads((folder / "metrics.json").read_text())["people"]["cam03"]
     assert person["frames"] == 100 and person["reprojection_px_median"] > 0

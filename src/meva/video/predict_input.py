@@ -10,9 +10,11 @@
   49 SPIN, 25 InstaVariety or 13 PennAction joints, pixels); one :class:`PredictInput` per video;
 - a **folder of OpenPose JSON files** (:func:`meva.video.openpose.read_openpose_folder`): 2D
   keypoints only, for a model trained on keypoints;
-- a **video file** is recognised by its first bytes (MP4/MOV ``ftyp``, AVI ``RIFF``, Matroska /
-  WebM) and refused with what to do instead (no 2D detector ships yet); a file that is named like
-  a video but is not one is refused as such.
+- a **video file**, recognised by its first bytes (MP4/MOV ``ftyp``, AVI ``RIFF``, Matroska /
+  WebM), goes through the offline 2D detector (:func:`meva.video.video_detector.read_video_track`,
+  the optional extra ``pip install -e '.[video]'``; refused with that hint without it): 2D
+  keypoints, the frame rate of the container and the image size; a file that is named like a
+  video but is not one is refused as such.
 
 :func:`resample` brings an input to the model's frame rate (linear interpolation of features,
 boxes and keypoints over time); :func:`sample_frames` samples any per-frame array at fractional
@@ -33,6 +35,7 @@ from meva.video.camera import normalize_to_crop
 from meva.video.joblib_reader import load_pickled
 from meva.video.openpose import read_openpose_folder
 from meva.video.vibe_db import JOINT_NAMES, sequence_runs, to_common14
+from meva.video.video_detector import read_video_track
 
 __all__ = [
     "VIDEO_SUFFIXES",
@@ -320,7 +323,28 @@ def read_predict_input(
             "header); expected a features .npz, a VIBE-format database (.pt/.pkl/.joblib), a "
             "folder of OpenPose JSON files or a video file"
         )
-    raise ValueError(
-        f"predict.input={path}: a {kind} video; reading video frames needs a 2D detector, which "
-        "this version does not ship: run OpenPose on it and pass the folder of its JSON files"
+    return [_read_video(path, kind, fps, max_gap, bbox_scale)]
+
+
+def _read_video(
+    path: Path, kind: str, fps: float | None, max_gap: int, bbox_scale: float
+) -> PredictInput:
+    """A video file through the 2D detector: keypoints, the container's frame rate (``fps``
+    overrides it) and the image size."""
+    log.info("%s: a %s video; running the MediaPipe pose detector on its frames", path, kind)
+    track, found = read_video_track(
+        path, max_gap=max_gap, bbox_scale=bbox_scale, where=f"predict.input={path}"
+    )
+    rate, given = _fps(found.fps, path, fps)
+    return PredictInput(
+        name=path.stem,
+        source=str(path),
+        features=None,
+        keypoints=track.keypoints,
+        bboxes=track.bboxes,
+        frame_ids=track.frame_ids,
+        fps=rate,
+        fps_given=given,
+        filled=track.filled,
+        image_size=found.image_size,
     )

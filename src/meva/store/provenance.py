@@ -127,6 +127,7 @@ def _accelerator() -> dict[str, Any]:
     if torch is None:
         return {}
     from meva.precision import hardware_bf16  # imports torch: only once it is loaded
+
     info: dict[str, Any] = {
         "torch_cuda": torch.version.cuda,
         "torch_threads": torch.get_num_threads(),

@@ -7,6 +7,10 @@ seed: 0
 fps: 30
 # D, the per-frame feature dimension (2048 in the paper, SPIN's ResNet-50).
 feature_dim: 256
+# The width the feature noise below is given at: at D features its stds are scaled by
+# sqrt(D / noise_reference_dim), so one calibration serves D = 256 and 2048
+# (reports/benchmark_calibration.md).
+noise_reference_dim: 256
 # Std of the shape coefficients drawn per subject when a clip has no betas of its own.
 betas_std: 1.0
 # Side of the square crop box around the keypoints, relative to their extent (VIBE: 1.2).
@@ -39,23 +43,25 @@ flavours:
       follow_seconds: 1.0         # lag of the camera operator (exponential smoothing)
       focal_px: 1500
       image_size: [1080, 1920]    # width, height (portrait phone video)
+    # Calibrated so a frame-wise baseline errs like SPIN on 3DPW (MPJPE / PA-MPJPE / ACC-ERR
+    # 96.9 / 59.2 / 29.8; tests/benchmarks/calibrate_video.py, reports/benchmark_calibration.md).
     noise:
-      pose: 0.1                   # std on the 6D pose evidence, per frame
-      keypoints: 0.02             # std on the crop-normalised keypoint evidence, per frame
-      feature: 0.1                # std added to each feature, per frame
+      pose: 0.02                  # std on the 6D pose evidence, per frame
+      keypoints: 0.004            # std on the crop-normalised keypoint evidence, per frame
+      feature: 0.02               # std added to each feature, per frame (at noise_reference_dim)
       detector: 0.02              # std on the keypoint labels of 2D-only sequences
       # Temporally correlated part beside the white one, per channel (AR(1), docs/video.md):
       # std `amplitude` (0 = off, nothing drawn) and correlation time `frames` τ (lag-k
-      # autocorrelation exp(-k/τ)).
+      # autocorrelation exp(-k/τ)): the errors of a frame-wise model that persist for many frames.
       correlated:
-        pose: {amplitude: 0.0, frames: 15}
-        keypoints: {amplitude: 0.0, frames: 15}
-        feature: {amplitude: 0.0, frames: 15}
+        pose: {amplitude: 0.03, frames: 15}
+        keypoints: {amplitude: 0.05, frames: 15}
+        feature: {amplitude: 0.02, frames: 15}
     occlusion:
       rate: [0.1, 0.3]            # fraction of frames occluded, drawn per sequence
       segment_frames: [10, 45]    # length of one occlusion segment
       strength: 1.0               # 1 = the occluded limb's evidence is replaced entirely
-    appearance_strength: 0.5      # std of the per-sequence appearance code's contribution
+    appearance_strength: 0.35     # std of the per-sequence appearance code's contribution
   # In the studio (the H36M / MPI-INF-3DHP stand-in): fixed cameras, mild corruption.
   studio:
     camera:
@@ -67,15 +73,16 @@ flavours:
       follow_seconds: 1.0
       focal_px: 1150
       image_size: [1000, 1000]
+    # Calibrated to SPIN on H3.6M (PA-MPJPE 41.1).
     noise:
-      pose: 0.05
-      keypoints: 0.01
-      feature: 0.05
+      pose: 0.015
+      keypoints: 0.003
+      feature: 0.015
       detector: 0.01
       correlated:
-        pose: {amplitude: 0.0, frames: 15}
-        keypoints: {amplitude: 0.0, frames: 15}
-        feature: {amplitude: 0.0, frames: 15}
+        pose: {amplitude: 0.015, frames: 15}
+        keypoints: {amplitude: 0.025, frames: 15}
+        feature: {amplitude: 0.01, frames: 15}
     occlusion:
       rate: [0.0, 0.05]
       segment_frames: [5, 20]

@@ -1,18 +1,25 @@
-"""Calibration of the simulated video benchmark: does a frame-wise model jitter, and by how much?
+"""Calibration of the simulated video benchmark against SPIN, the frame-wise anchor of the paper.
 
 Trains a frame-wise baseline — an MLP from one frame's features to the SMPL pose (6D) and shape,
 joints through the body model — on the 3D datasets of the ``train`` split for a fixed number of
-steps (about 1–2 minutes on one CPU thread; deterministic for a seed), then evaluates it on the
-``test`` split's flavours, raw and after a centred 5-frame moving average of its joints. The
-benchmark is calibrated when, on ``wild``, the raw ACC-ERR is at least 3× the smoothed one
-(per-frame evidence noise makes a frame-wise model jitter) while MPJPE stays in 40–150 mm (room
-left for temporal models). MPJPE is also reported on the frames with an occluded limb and on the
-others, since occlusion of one limb barely moves the headline number.
+steps (about 1–2 minutes on one CPU thread at D = 256; deterministic for a seed), then evaluates it
+on the ``test`` split's flavours, raw and after a centred 5-frame moving average (MA5) of its
+joints. The benchmark is calibrated when the baseline errs like SPIN, the frame-wise model whose
+features VIBE and MEVA read (paper Table 2): on ``wild`` (the 3DPW stand-in) MPJPE 97 ± 10 mm,
+PA-MPJPE 59 ± 6 mm and ACC-ERR 30 ± 5 mm/frame² (SPIN on 3DPW: 96.9 / 59.2 / 29.8), on
+``studio`` (the H3.6M stand-in) PA-MPJPE 41 ± 6 mm (SPIN on H3.6M: 41.1). Only this baseline
+calibrates the benchmark, never MEVA or VIBE (their outcome is the finding).
 
-    python tests/benchmarks/calibrate_video.py [--steps 1500] [hydra overrides ...]
-    python tests/benchmarks/calibrate_video.py video.feature_dim=2048   # the paper's D
+Seed ``s`` draws the baseline's initialisation and batches; the benchmark is the configured one
+(``video.seed``, 0 by default, as every experiment uses it). ``--draws 0,1`` also films other
+draws of the benchmark (``video.seed``) to show how much the test set's draw moves the figures.
 
-Prints the figures (docs/video.md quotes them) and exits non-zero when a criterion fails.
+    python tests/benchmarks/calibrate_video.py                         # seeds 0 1 at D = 256
+    python tests/benchmarks/calibrate_video.py --widths 256,2048 \\
+        --card reports/benchmark_calibration.md                         # the committed card
+
+Prints the figures and exits non-zero when a row leaves a band. ``--card`` writes the Markdown
+calibration card (the noise knobs, the baseline's numbers raw and MA5, the anchors beside them).
 Metrics: common-14 joints, pelvis (hip midpoint) aligned, mm; ACC-ERR in mm/frame², 30 fps.
 """
 
@@ -27,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -45,8 +53,15 @@ from meva.video.sources import video_split  # noqa: E402
 log = logging.getLogger("calibrate_video")
 
 SMOOTH_FRAMES = 5
-ACC_RATIO_MIN = 3.0
-MPJPE_BAND_MM = (40.0, 150.0)
+# (flavour, metric) → (anchor, half-width of the band, what the anchor is): paper Table 2.
+BANDS: dict[tuple[str, str], tuple[float, float, str]] = {
+    ("wild", "mpjpe"): (97.0, 10.0, "SPIN on 3DPW 96.9"),
+    ("wild", "pa_mpjpe"): (59.0, 6.0, "SPIN on 3DPW 59.2"),
+    ("wild", "acc_err"): (30.0, 5.0, "SPIN on 3DPW 29.8"),
+    ("studio", "pa_mpjpe"): (41.0, 6.0, "SPIN on H3.6M 41.1"),
+}
+METRICS = ("mpjpe", "pa_mpjpe", "acc_err")
+LABELS = {"mpjpe": "MPJPE", "pa_mpjpe": "PA-MPJPE", "acc_err": "ACC-ERR"}
 _IDENTITY_6D = torch.tensor([1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
 
 
@@ -158,68 +173,206 @@ def evaluate(model: FrameRegressor, body: BodyModel, sequences: list[VideoSequen
     }
 
 
+def in_band(flavour: str, metric: str, value: float) -> bool | None:
+    """Whether ``value`` lies in the anchor's band; None where that metric has no anchor."""
+    band = BANDS.get((flavour, metric))
+    if band is None:
+        return None
+    anchor, half, _ = band
+    return abs(value - anchor) <= half
+
+
+def calibrate(
+    overrides: list[str], width: int, draw: int | None, seed: int, args: argparse.Namespace
+) -> tuple[DictConfig, dict[str, dict]]:
+    """Train the baseline for one (width, benchmark draw, seed) and evaluate it on every test
+    flavour; ``draw`` None keeps the configured ``video.seed``."""
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        cfg = compose(
+            "config",
+            overrides=[
+                f"paths.root_dir={ROOT}",
+                *overrides,
+                f"video.feature_dim={width}",
+                *([] if draw is None else [f"video.seed={draw}"]),
+            ],
+        )
+    torch.manual_seed(seed)
+    body = BodyModel.builtin()
+    train_parts = video_split(cfg, "train")
+    data = _stack([s for p in train_parts.values() if p.has_3d for s in p.sequences])
+    model = FrameRegressor(data["features"].shape[1])
+    steps, seconds = train(model, body, data, args.steps, args.max_seconds, seed, args.lr)
+    log.info(
+        "D=%d seed %d: %d steps on %d frames in %.0f s",
+        width,
+        seed,
+        steps,
+        data["features"].shape[0],
+        seconds,
+    )
+    model.eval()
+    results = {
+        name: {**evaluate(model, body, part.sequences), "steps": steps, "seconds": seconds}
+        for name, part in video_split(cfg, "test").items()
+    }
+    return cfg, results
+
+
+def _row(width: int, draw: int, seed: int, flavour: str, r: dict) -> tuple[list[str], bool]:
+    """One table row (Markdown cells, figures outside their band marked ✗, inside ✓) and
+    whether every anchored metric of it is in its band."""
+    cells, ok = [str(width), str(draw), str(seed), flavour], True
+    for metric in METRICS:
+        verdict = in_band(flavour, metric, r[metric])
+        ok = ok and verdict is not False
+        mark = {True: " ✓", False: " ✗", None: ""}[verdict]
+        cells.append(f"{r[metric]:.1f}{mark}")
+    cells += [f"{r[m + '_smoothed']:.1f}" for m in METRICS]
+    cells += [
+        f"{r['acc_err'] / r['mpjpe']:.2f}",
+        f"{r['acc_err'] / r['acc_err_smoothed']:.1f}×",
+        f"{r['mpjpe_occluded']:.1f} / {r['mpjpe_visible']:.1f}",
+        f"{100 * r['occluded_fraction']:.0f}",
+    ]
+    return cells, ok
+
+
+HEADER = (
+    "D",
+    "video.seed",
+    "seed",
+    "test",
+    "MPJPE",
+    "PA-MPJPE",
+    "ACC-ERR",
+    "MA5 MPJPE",
+    "MA5 PA-MPJPE",
+    "MA5 ACC-ERR",
+    "ACC-ERR / MPJPE",
+    "raw / MA5 ACC-ERR",
+    "MPJPE occluded / visible",
+    "occluded %",
+)
+
+
+def _markdown(rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    return "\n".join([*lines, *("| " + " | ".join(r) + " |" for r in rows)])
+
+
+def _knobs(cfg: DictConfig) -> str:
+    """The calibrated corruption of every flavour as YAML (conf/video/synthetic.yaml's keys)."""
+    knobs: dict = {
+        name: {
+            "noise": flavour.noise,
+            "occlusion": flavour.occlusion,
+            "appearance_strength": flavour.appearance_strength,
+        }
+        for name, flavour in cfg.video.flavours.items()
+    }
+    reference = cfg.video.noise_reference_dim
+    return OmegaConf.to_yaml(
+        OmegaConf.create({"noise_reference_dim": reference, "flavours": knobs})
+    )
+
+
+def write_card(
+    path: Path, cfg: DictConfig, rows: list[list[str]], all_ok: bool, argv: list[str], args
+) -> None:
+    """The calibration card: knobs, the baseline's figures beside SPIN's, the verdict."""
+    anchors = "\n".join(
+        f"| `{flavour}` | {LABELS[metric]} | {anchor:.0f} ± {half:.0f} | {what} |"
+        for (flavour, metric), (anchor, half, what) in BANDS.items()
+    )
+    verdict = "every row in its bands" if all_ok else "a row leaves its band"
+    text = f"""# Benchmark calibration card
+
+The simulated benchmark (`video=synthetic`, docs/video.md) is calibrated to err like **SPIN**,
+the frame-wise model whose features VIBE and MEVA read: a frame-wise baseline (an MLP from one
+frame's features to the SMPL pose and shape, {args.steps} steps of 256 frames on the train
+split's 3D datasets) must land in SPIN's bands on the test split. Only this baseline calibrates
+the benchmark — never MEVA or VIBE, whose comparison on it is the finding.
+
+Produced by `python tests/benchmarks/calibrate_video.py {" ".join(argv)}`
+(torch {torch.__version__}, {args.threads} thread(s); every figure is deterministic for its
+seeds: `video.seed` draws the benchmark, `seed` the baseline's initialisation and batches).
+Common-14 joints, hip midpoint aligned, mm; ACC-ERR in mm/frame² at 30 fps, frame-weighted
+over 16 sequences × 300 frames per flavour; MA5 = the same predictions after a centred
+5-frame moving average.
+
+## Anchors (paper Table 2)
+
+| test | metric | band | anchor |
+|---|---|---|---|
+{anchors}
+
+For scale, HMR on 3DPW: 130.0 / 76.7 / 37.4 (ACC-ERR / MPJPE 0.29); SPIN's ratio is 0.31.
+
+## The frame-wise baseline
+
+{_markdown(rows)}
+
+✓ / ✗: inside / outside the anchor's band. **Verdict: {verdict}.**
+
+## The knobs (`conf/video/synthetic.yaml`)
+
+White per-frame std `noise.<channel>`, the AR(1) component `noise.correlated.<channel>`
+(std `amplitude`, correlation time `frames`; docs/video.md gives the formulas), occlusion
+segments and the per-sequence appearance code. The feature channel's two stds are given at
+`noise_reference_dim` features and multiplied by √(D / `noise_reference_dim`) at width D (×2.83
+at D = 2048), so that one setting holds both widths in the bands:
+
+```yaml
+{_knobs(cfg).rstrip()}
+```
+"""
+    path.write_text(text, encoding="utf-8")
+    log.info("wrote %s", path)
+
+
+def _ints(text: str) -> list[int]:
+    """A comma-separated list of integers (an option value: ``0,1``)."""
+    try:
+        return [int(part) for part in text.split(",")]
+    except ValueError:
+        message = f"expected comma-separated integers, got {text!r}"
+        raise argparse.ArgumentTypeError(message) from None
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=1500, help="training steps (256 frames)")
-    parser.add_argument("--max-seconds", type=float, default=600.0, help="time cap on training")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--max-seconds", type=float, default=900.0, help="time cap on training")
+    parser.add_argument("--seeds", type=_ints, default=[0, 1], help="comma-separated, e.g. 0,1")
+    parser.add_argument(
+        "--draws", type=_ints, help="benchmark draws video.seed (default: as configured)"
+    )
+    parser.add_argument("--widths", type=_ints, default=[256], help="feature widths D: 256,2048")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. video.feature_dim=2048")
+    parser.add_argument("--card", type=Path, help="write the Markdown calibration card here")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. video.flavours=…")
+    argv = sys.argv[1:]
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
-    torch.manual_seed(args.seed)
     # One intra-op thread: on a shared 2-core machine torch's thread pool is ~6× slower.
     torch.set_num_threads(args.threads)
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
-        cfg = compose("config", overrides=[f"paths.root_dir={ROOT}", *args.overrides])
-    body = BodyModel.builtin()
-    train_parts = video_split(cfg, "train")
-    sequences = [s for p in train_parts.values() if p.has_3d for s in p.sequences]
-    data = _stack(sequences)
-    model = FrameRegressor(data["features"].shape[1])
-    steps, seconds = train(model, body, data, args.steps, args.max_seconds, args.seed, args.lr)
-    log.info("trained %d steps on %d frames in %.0f s", steps, data["features"].shape[0], seconds)
-    model.eval()
-    test_parts = video_split(cfg, "test")
-    ok = True
-    print(
-        f"\nFrame-wise MLP, D={cfg.video.feature_dim}, {steps} steps ({seconds:.0f} s), "
-        f"test split; mm, ACC-ERR mm/frame²"
-    )
-    header = (
-        "flavour",
-        "frames",
-        "MPJPE",
-        "PA-MPJPE",
-        "ACC-ERR",
-        "MA5 MPJPE",
-        "MA5 PA",
-        "MA5 ACC-ERR",
-        "ratio",
-        "MPJPE occl.",
-        "MPJPE vis.",
-        "occl. %",
-    )
-    print(" | ".join(header))
-    for name, part in test_parts.items():
-        r = evaluate(model, body, part.sequences)
-        ratio = r["acc_err"] / r["acc_err_smoothed"]
-        print(
-            f"{name} | {r['frames']} | {r['mpjpe']:.1f} | {r['pa_mpjpe']:.1f} | "
-            f"{r['acc_err']:.1f} | {r['mpjpe_smoothed']:.1f} | {r['pa_mpjpe_smoothed']:.1f} | "
-            f"{r['acc_err_smoothed']:.1f} | {ratio:.1f}× | {r['mpjpe_occluded']:.1f} | "
-            f"{r['mpjpe_visible']:.1f} | {100 * r['occluded_fraction']:.0f}"
-        )
-        if name == "wild":
-            in_band = MPJPE_BAND_MM[0] <= r["mpjpe"] <= MPJPE_BAND_MM[1]
-            ok = ratio >= ACC_RATIO_MIN and in_band
-            print(
-                f"  wild: ACC-ERR ratio {ratio:.2f} (need ≥ {ACC_RATIO_MIN}), MPJPE "
-                f"{r['mpjpe']:.1f} mm (need {MPJPE_BAND_MM[0]:.0f}–{MPJPE_BAND_MM[1]:.0f}) → "
-                f"{'PASS' if ok else 'FAIL'}"
-            )
-    return 0 if ok else 1
+    rows, all_ok, cfg = [], True, None
+    for width in args.widths:
+        for draw in args.draws or [None]:
+            for seed in args.seeds:
+                cfg, results = calibrate(args.overrides, width, draw, seed, args)
+                for flavour, r in results.items():
+                    cells, ok = _row(width, int(cfg.video.seed), seed, flavour, r)
+                    rows.append(cells)
+                    all_ok = all_ok and ok
+                    print(" | ".join(cells), flush=True)
+    print("\n" + _markdown(rows))
+    print(f"\n{'PASS' if all_ok else 'FAIL'}: every anchored figure in its band = {all_ok}")
+    if args.card is not None:
+        write_card(args.card, cfg, rows, all_ok, argv, args)
+    return 0 if all_ok else 1
 
 
 if __name__ == "__main__":

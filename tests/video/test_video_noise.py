@@ -70,8 +70,15 @@ def test_config_keys_are_validated_with_their_names():
 
 
 def _config(**changes) -> SyntheticVideoConfig:
+    """The shipped benchmark at a small width (its feature noise as written: no width
+    scaling), its correlated parts switched off, then ``changes``: each test switches on only
+    what it measures."""
     cfg = OmegaConf.load(CONFIG_FILE)
     cfg.feature_dim, cfg.backbone.hidden_dim = 32, 64
+    cfg.noise_reference_dim = cfg.feature_dim
+    for flavour in cfg.flavours.values():
+        for channel in flavour.noise.correlated.values():
+            channel.amplitude = 0.0
     for key, value in changes.items():
         OmegaConf.update(cfg, key, value)
     return SyntheticVideoConfig.from_cfg(cfg)
@@ -114,3 +121,33 @@ def test_feature_channel_adds_exactly_an_ar1_draw_of_the_child_stream():
     added = noisy["features"].astype(np.float64) - base["features"]
     assert added.std() == pytest.approx(amplitude, rel=0.25)
     assert _autocorrelation(added, 1) > 0.7  # white would be ≈ 0
+
+
+def test_feature_noise_scales_with_the_square_root_of_the_width():
+    shipped = OmegaConf.load(CONFIG_FILE)
+    wild = shipped.flavours.wild.noise
+    assert shipped.noise_reference_dim == 256
+
+    def at(width: int, reference: int = 256) -> SyntheticVideoConfig:
+        cfg = OmegaConf.load(CONFIG_FILE)
+        cfg.feature_dim, cfg.noise_reference_dim = width, reference
+        return SyntheticVideoConfig.from_cfg(cfg)
+
+    same, wide = at(256).flavours["wild"].noise, at(1024).flavours["wild"].noise
+    assert same.feature == wild.feature and same.correlated["feature"].amplitude == (
+        wild.correlated.feature.amplitude
+    )
+    assert wide.feature == pytest.approx(2 * wild.feature)  # √(1024 / 256)
+    assert wide.correlated["feature"].amplitude == pytest.approx(
+        2 * wild.correlated.feature.amplitude
+    )
+    assert wide.correlated["feature"].frames == wild.correlated.feature.frames
+    # Only the feature channel scales: the evidence noise enters before the backbone.
+    assert (wide.pose, wide.keypoints, wide.detector) == (wild.pose, wild.keypoints, wild.detector)
+    assert wide.correlated["pose"].amplitude == wild.correlated.pose.amplitude
+    assert at(64, reference=16).flavours["studio"].noise.feature == pytest.approx(
+        2 * shipped.flavours.studio.noise.feature
+    )
+    for bad in (0, True, 2.5):
+        with pytest.raises(ValueError, match=r"video\.noise_reference_dim: expected a feature"):
+            at(256, reference=bad)

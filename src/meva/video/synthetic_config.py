@@ -8,6 +8,7 @@ the ``video`` config group; :mod:`meva.video.synthetic` films the data they desc
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -159,6 +160,18 @@ class Flavour:
     occlusion: OcclusionSpec
     appearance_strength: float
 
+    def at_feature_scale(self, factor: float) -> Flavour:
+        """This flavour with the feature channel's noise (white and correlated) times ``factor``
+        (the width scaling of :class:`SyntheticVideoConfig`); the other channels unchanged."""
+        n = self.noise
+        feature = n.correlated["feature"]
+        correlated = {
+            **n.correlated,
+            "feature": CorrelatedNoise(feature.amplitude * factor, feature.frames),
+        }
+        noise = NoiseLevels(n.pose, n.keypoints, n.feature * factor, n.detector, correlated)
+        return Flavour(self.camera, noise, self.occlusion, self.appearance_strength)
+
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Flavour:
         d = dict(d)
@@ -211,11 +224,19 @@ class BackboneSpec:
 
 @dataclass(frozen=True)
 class SyntheticVideoConfig:
-    """The whole ``video=synthetic`` config group (``conf/video/synthetic.yaml``)."""
+    """The whole ``video=synthetic`` config group (``conf/video/synthetic.yaml``).
+
+    The feature noise of every flavour is given at ``noise_reference_dim`` features and scaled
+    by √(``feature_dim`` / ``noise_reference_dim``) (:meth:`from_cfg`; ``flavours`` holds the
+    scaled stds): a readout of D features averages per-feature noise over D, so the same
+    signal-to-noise per output needs a std growing as √D — one setting serves D = 256 and the
+    paper's 2048 (reports/benchmark_calibration.md).
+    """
 
     seed: int
     fps: float
     feature_dim: int
+    noise_reference_dim: int
     betas_std: float
     bbox_scale: float
     data_2d_ratio: float
@@ -234,7 +255,15 @@ class SyntheticVideoConfig:
         name = d.pop("name", "synthetic")
         if name != "synthetic":
             raise ValueError(f"video.name: expected 'synthetic', got {name!r}")
-        flavours = {k: Flavour.from_dict(v) for k, v in d.pop("flavours").items()}
+        reference = d.get("noise_reference_dim")
+        if isinstance(reference, bool) or not isinstance(reference, int) or reference < 1:
+            raise ValueError(
+                f"video.noise_reference_dim: expected a feature width ≥ 1, got {reference!r}"
+            )
+        factor = math.sqrt(d.get("feature_dim", reference) / reference)
+        flavours = {
+            k: Flavour.from_dict(v).at_feature_scale(factor) for k, v in d.pop("flavours").items()
+        }
         splits = {
             split: {ds: SyntheticDatasetSpec(**spec) for ds, spec in datasets.items()}
             for split, datasets in d.pop("splits").items()

@@ -71,7 +71,8 @@ def test_report_runs_two_rows_at_two_seeds_and_judges_their_claims(tmp_path: Pat
         assert line.endswith("| 2/2 | done |")
     assert "seeds requested: 0, 1." in md
     card = next(line for line in md.splitlines() if line.startswith("- `wild: joints=common14"))
-    assert "| pelvis=mid(2,3) | PA: pred→gt similarity | windows W=12 O=10 seam=cut |" in card
+    windows = "windows W=12 stride 8 (O=4) seam=cut"
+    assert f"| pelvis=mid(2,3) | PA: pred→gt similarity | {windows} |" in card
     # the protocol card, with its frames and the training recipe
     assert card.endswith("| 80 frames, 2 sequences | recipe: paper losses (no latent matching)`")
     command = (f"python src/run.py -m experiment=ci stage=all paths.root_dir={tmp_path} trainer=ci"

@@ -3,5 +3,6 @@
 defaults:
   - default
   - _self_
+stride: null
 seam: blend
 overlap: 10

@@ -4,5 +4,6 @@
 defaults:
   - default
   - _self_
+stride: null
 seam: none
 overlap: 0

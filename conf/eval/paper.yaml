@@ -5,6 +5,7 @@
 defaults:
   - default
   - _self_
+stride: null
 scheme: ${model.name}
 overlap: null
 seam: null

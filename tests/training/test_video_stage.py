@@ -117,7 +117,7 @@ def test_video_stage_trains_selects_on_validation_and_exports(vae_checkpoint, tr
 
 @pytest.fixture(scope="module")
 def plain_eval(root: Path, trained) -> tuple[Path, dict]:
-    """The tiny MEVA evaluated under the default protocol (overlap-10 cut windows)."""
+    """The tiny MEVA evaluated under the default protocol (a stride of 8, cut mid-overlap)."""
     out = root / "eval" / "plain"
     return out, eval_stage.run_eval_stage(_cfg(root), out, trained[0] / "model.pt")
 
@@ -136,7 +136,8 @@ def test_eval_stage_scores_every_test_set_with_the_protocol(root, trained, plain
     for metrics in plain["test"].values():
         for key in ("mpjpe", "pa_mpjpe", "accel_error", "pve", "mpjpe_occluded"):
             assert key in metrics and metrics[key] == metrics[key], key  # present, not NaN
-    assert "post-filter=none" in plain["protocol"] and "W=12 O=10 seam=cut" in plain["protocol"]
+    assert "post-filter=none" in plain["protocol"]
+    assert "W=12 stride 8 (O=4) seam=cut" in plain["protocol"]
     filtered = eval_stage.run_eval_stage(_cfg(root, "+ablation=slerp_filter"),
                                           root / "eval" / "slerp", out / "model.pt")  # fmt: skip
     assert "post-filter=average" in filtered["protocol"]
@@ -342,7 +343,8 @@ def test_vibe_trains_without_vae_and_with_its_discriminator(root, caplog) -> Non
     evaluated.mkdir(parents=True)
     (evaluated / "coarse_fine.npz").write_bytes(b"stale")
     with caplog.at_level(logging.INFO, logger=eval_stage.__name__):
-        eval_stage.run_eval_stage(_cfg(root, *overrides, "eval.overlap=4"), evaluated,
+        eval_stage.run_eval_stage(_cfg(root, *overrides, "eval.stride=null", "eval.overlap=4"),
+                                   evaluated,
                                    out / "model.pt")  # fmt: skip
     assert "VIBE has no coarse VME motion: no coarse_fine.npz" in caplog.text
     assert not (evaluated / "coarse_fine.npz").exists()

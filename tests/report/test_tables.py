@@ -223,6 +223,7 @@ def test_an_unreadable_spec_gets_a_page_and_an_index_entry(tmp_path) -> None:
     page = (tmp_path / "reports" / "table9_broken.md").read_text()
     assert "table9_broken.yaml: 'metrics' must be a non-empty list" in page
     index = (tmp_path / "reports" / "README.md").read_text()
+    assert "benchmark_calibration.md" not in index  # no card written here: no link
     assert "## Spec problems" in index and "table9_broken.yaml" in index
     assert "| Table 4 — ablation of MEVA | [table4_meva_ablation.md]" in index
     assert "Not available: row 'meva_paper_windows' not run" in index  # figures listed too
@@ -277,6 +278,12 @@ def test_regenerating_from_the_same_store_gives_the_same_files(composer, tmp_pat
            "[csv](table4_meva_ablation.csv) | 3/3 rows done |" in index  # fmt: skip
     # Table 2: MEVA done; VIBE and the two keypoint rows (VIBE, MEVA) not run.
     assert "| 1/4 rows done (not run) |" in index
+    # A calibration card beside the tables is linked from the index.
+    (tmp_path / "reports" / "benchmark_calibration.md").write_text("# Benchmark calibration card")
+    generate(settings)
+    index = (tmp_path / "reports" / "README.md").read_text()
+    assert "[benchmark_calibration.md](benchmark_calibration.md)" in index
+    assert index.index("benchmark_calibration.md") < index.index("| table | files | status |")
 
 
 def test_rows_selected_on_test_data_are_flagged(tmp_path) -> None:

@@ -19,6 +19,9 @@ from meva.report.verdicts import ClaimVerdict
 __all__ = ["write_error_page", "write_index"]
 
 INDEX_NAME = "README.md"
+# The calibration card of the simulated benchmark (tests/benchmarks/calibrate_video.py --card),
+# linked from the index when it sits beside the tables.
+CALIBRATION_CARD = "benchmark_calibration.md"
 
 
 def _table_line(table: Table) -> str:
@@ -60,6 +63,18 @@ def _figure_lines(figures: Sequence[FigureOutcome], out_dir: Path) -> list[str]:
     return lines
 
 
+def _calibration_lines(out_dir: Path) -> list[str]:
+    """The link to the benchmark's calibration card, when the card is in ``out_dir``."""
+    if not (Path(out_dir) / CALIBRATION_CARD).is_file():
+        return []
+    return [
+        f"The simulated benchmark is calibrated to SPIN, the frame-wise anchor: "
+        f"[{CALIBRATION_CARD}]({CALIBRATION_CARD}) (its knobs, a frame-wise baseline's numbers "
+        "beside SPIN's; written by `python tests/benchmarks/calibrate_video.py --card`).",
+        "",
+    ]
+
+
 def write_index(
     out_dir: Path, tables: Sequence[Table], figures: Sequence[FigureOutcome],
     spec_errors: Sequence[str], commit: str, runs_dir: str, setup: str, command: str,
@@ -77,6 +92,7 @@ def write_index(
         "",
         f"Built with `{command}` ({setup}) at commit {commit}, from the run store `{runs_dir}`.",
         "",
+        *_calibration_lines(out_dir),
         "| table | files | status |",
         "|---|---|---|",
         *(_table_line(t) for t in tables),

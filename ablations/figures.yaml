@@ -16,7 +16,7 @@ figures:
         overrides: ["eval=nonoverlapping"]
       - id: meva_cut
         label: MEVA, overlap 10, cut mid-overlap (original code)
-        overrides: []
+        overrides: ["eval=overlap10"]
   - id: fig4_coarse_fine
     kind: coarse_vs_fine
     title: Fig. 4 — coarse VME motion and refined MRR motion

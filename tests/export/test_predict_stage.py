@@ -258,28 +258,29 @@ POSE2SIM = POSE2SIM / "pose2sim_single_person" / "cam03_json"
 
 @pytest.mark.data
 @pytest.mark.skipif(not POSE2SIM.is_dir(), reason=f"needs the Pose2Sim clip at {POSE2SIM}")
-def test_the_real_pose2sim_clip_gives_every_output(root: Path) -> None:
-    overrides = (
-        "+ablation=vibe",
-        "+video.features=keypoints",
-        f"predict.input={POSE2SIM}",
-        "predict.fps=60",
-        "predict.image_size=[1088,1920]",
-        "predict.vibe_pickle=true",
-        "predict.preview_max_frames=20",
-    )
-    cfg = predict_cfg(root, *overrides)
+def _predict_real_clip(root: Path, name: str, *inputs: str) -> dict[str, np.ndarray]:
+    """Run the VIBE keypoint model on the Pose2Sim clip (``inputs``: predict.input and what it
+    needs), check every output a person gets (100 frames at 60 fps) and return its npz."""
+    cfg = predict_cfg(root, "+ablation=vibe", "+video.features=keypoints", *inputs,
+                      "predict.vibe_pickle=true", "predict.preview_max_frames=20")  # fmt: skip
     make_video_artifact(cfg)
     pipeline.run(cfg)
     folder = _artifact(root, cfg)
-    out = np.load(folder / "cam03_json.npz")
+    out = dict(np.load(folder / f"{name}.npz"))
     assert out["pose"].shape == (100, 72) and float(out["fps"]) == 60.0
-    assert np.isfinite(out["orig_cam"]).all() and not out["filled"].any()
-    assert read_bvh(folder / "cam03_json.bvh").fps == 60.0
-    for name in ("cam03_json_preview.gif", "cam03_json_montage.png", "vibe_output.pkl"):
-        assert (folder / name).stat().st_size > 0
-    person = json.loads((folder / "metrics.json").read_text())["people"]["cam03_json"]
+    assert np.isfinite(out["orig_cam"]).all()
+    assert read_bvh(folder / f"{name}.bvh").fps == 60.0
+    for file in (f"{name}_preview.gif", f"{name}_montage.png", "vibe_output.pkl"):
+        assert (folder / file).stat().st_size > 0
+    person = json.loads((folder / "metrics.json").read_text())["people"][name]
     assert person["frames"] == 100 and person["reprojection_px_median"] > 0
+    return out
+
+
+def test_the_real_pose2sim_clip_gives_every_output(root: Path) -> None:
+    out = _predict_real_clip(root, "cam03_json", f"predict.input={POSE2SIM}", "predict.fps=60",
+                             "predict.image_size=[1088,1920]")  # fmt: skip
+    assert not out["filled"].any()
 
 
 VIDEO = POSE2SIM.parent / "cam03.mp4"
@@ -292,23 +293,6 @@ VIDEO = POSE2SIM.parent / "cam03.mp4"
 )
 @pytest.mark.skipif(not VIDEO.is_file(), reason=f"needs the Pose2Sim video at {VIDEO}")
 def test_the_real_pose2sim_video_through_the_detector_gives_every_output(root: Path) -> None:
-    overrides = (
-        "+ablation=vibe",
-        "+video.features=keypoints",
-        f"predict.input={VIDEO}",
-        "predict.vibe_pickle=true",
-        "predict.preview_max_frames=20",
-    )
-    cfg = predict_cfg(root, *overrides)
-    make_video_artifact(cfg)
-    pipeline.run(cfg)
-    folder = _artifact(root, cfg)
-    out = np.load(folder / "cam03.npz")
     # The frame rate and the image size come from the container: no predict.fps / image_size.
-    assert out["pose"].shape == (100, 72) and float(out["fps"]) == 60.0
-    assert out["keypoints"].shape == (100, 14, 3) and np.isfinite(out["orig_cam"]).all()
-    assert read_bvh(folder / "cam03.bvh").fps == 60.0
-    for name in ("cam03_preview.gif", "cam03_montage.png", "vibe_output.pkl"):
-        assert (folder / name).stat().st_size > 0
-    person = json.loads((folder / "metrics.json").read_text())["people"]["cam03"]
-    assert person["frames"] == 100 and person["reprojection_px_median"] > 0
+    out = _predict_real_clip(root, "cam03", f"predict.input={VIDEO}")
+    assert out["keypoints"].shape == (100, 14, 3)

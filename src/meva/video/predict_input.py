@@ -33,6 +33,7 @@ import numpy as np
 from meva.motion.resample import resample_times
 from meva.video.camera import normalize_to_crop
 from meva.video.joblib_reader import load_pickled
+from meva.video.keypoint_track import KeypointTrack
 from meva.video.openpose import read_openpose_folder
 from meva.video.vibe_db import JOINT_NAMES, sequence_runs, to_common14
 from meva.video.video_detector import read_video_track
@@ -294,20 +295,7 @@ def read_predict_input(
     path = check_input_path(path)
     if path.is_dir():
         track = read_openpose_folder(path, keypoint_format, max_gap, bbox_scale)
-        rate, given = _fps(None, path, fps)
-        return [
-            PredictInput(
-                name=path.name,
-                source=str(path),
-                features=None,
-                keypoints=track.keypoints,
-                bboxes=track.bboxes,
-                frame_ids=track.frame_ids,
-                fps=rate,
-                fps_given=given,
-                filled=track.filled,
-            )
-        ]
+        return [_keypoint_input(path.name, path, track, _fps(None, path, fps))]
     suffix = path.suffix.lower()
     if suffix == ".npz":
         return _read_features(path, fps)
@@ -335,16 +323,29 @@ def _read_video(
     track, found = read_video_track(
         path, max_gap=max_gap, bbox_scale=bbox_scale, where=f"predict.input={path}"
     )
-    rate, given = _fps(found.fps, path, fps)
+    return _keypoint_input(
+        path.stem, path, track, _fps(found.fps, path, fps), image_size=found.image_size
+    )
+
+
+def _keypoint_input(
+    name: str,
+    path: Path,
+    track: KeypointTrack,
+    rate: tuple[float, bool],
+    image_size: tuple[int, int] | None = None,
+) -> PredictInput:
+    """A keypoints-only input from a repaired track (OpenPose folder or detected video);
+    ``rate`` is (fps, whether it was given rather than assumed)."""
     return PredictInput(
-        name=path.stem,
+        name=name,
         source=str(path),
         features=None,
         keypoints=track.keypoints,
         bboxes=track.bboxes,
         frame_ids=track.frame_ids,
-        fps=rate,
-        fps_given=given,
+        fps=rate[0],
+        fps_given=rate[1],
         filled=track.filled,
-        image_size=found.image_size,
+        image_size=image_size,
     )

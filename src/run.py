@@ -20,6 +20,9 @@ from meva.pipeline import run  # noqa: E402
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> float | None:
     """Run the configured stages; return the optimised metric (for sweepers), if any."""
+    # Again in the job itself: a parallel launcher's workers (joblib/loky) run this function
+    # without executing this module's top level, so its filters would be missing there.
+    silence_third_party_notices()
     return run(cfg)
 
 

@@ -18,6 +18,10 @@ image_size: null
 # Focal length (pixels) of the image camera that `transl` and the BVH root translation assume;
 # null = the image diagonal. Without boxes and image size: the crop camera (5000 px on 224).
 focal_length_px: null
+# Windows: the model's W overlapping by this many frames, cut mid-overlap (the original code's;
+# a 90-frame model needs a tenth of the windows of the evaluation's shared stride of 8); null =
+# the evaluation protocol's windows (eval=...). The rotation post-filter comes from eval either way.
+overlap: 10
 # Outputs besides <name>.npz: the BVH, the animated preview + montage, VIBE's output pickle.
 bvh: true
 preview: true

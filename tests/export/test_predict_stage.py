@@ -18,6 +18,7 @@ from predict_fixtures import make_video_artifact, predict_cfg
 from meva import pipeline
 from meva.evaluation.protocol import Protocol
 from meva.export.bvh_export import BVH_UNITS_PER_METRE, CAMERA_TO_BVH
+from meva.export.predict_stage import prediction_protocol
 from meva.export.prediction import NPZ_KEYS
 from meva.geometry.body import build_body_model
 from meva.geometry.joints import SMPL24_NAMES
@@ -81,7 +82,11 @@ def test_predict_writes_every_output_and_matches_the_eval_path(root: Path, video
     np.testing.assert_array_equal(out["frame_ids"], np.arange(130))
     # The same numbers as the eval stage's path on the same features.
     model, _ = load_video_model(model_file, build_body_model(**plain(cfg.body)))
-    protocol = Protocol.from_mapping(plain(cfg.eval))
+    protocol = prediction_protocol(cfg)
+    assert "W=12 O=10 seam=cut" in protocol.card()  # predict.overlap, not eval's stride of 8
+    assert json.loads((folder / "metrics.json").read_text())["protocol"] == protocol.card()
+    evaluation = prediction_protocol(predict_cfg(root, "predict.overlap=null"))
+    assert evaluation == Protocol.from_mapping(plain(cfg.eval)) and evaluation.stride == 8
     features = torch.from_numpy(np.load(root / "clip30.npz")["features"])
     stitched = predict_sequence(
         model, features, protocol.window, protocol.overlap, protocol.seam, 4

@@ -48,11 +48,25 @@ from meva.training.video_module import predict_sequence, sequence_outputs
 from meva.video.keypoint_features import keypoint_vector
 from meva.video.predict_input import PredictInput, read_predict_input, resample, sample_frames
 
-__all__ = ["model_fps", "predict_person", "run_predict_stage"]
+__all__ = ["model_fps", "predict_person", "prediction_protocol", "run_predict_stage"]
 
 log = logging.getLogger(__name__)
 
 _STITCHED = ("pose_6d", "shape", "cam")
+
+
+def prediction_protocol(cfg: DictConfig) -> Protocol:
+    """The windows a prediction runs over: the model's W with ``predict.overlap`` frames of
+    overlap, cut mid-overlap (the original code's windows, 10 by default: an evaluation's shared
+    stride of 8 would cost a 90-frame model 10× the windows and buys a prediction nothing), or
+    the evaluation protocol's own (``eval=``) with ``predict.overlap=null``. The rotation
+    post-filter and every other key always come from ``eval``."""
+    windows = cfg.predict.get("overlap", None)
+    given = plain(cfg.eval)
+    if windows is None:
+        return Protocol.from_mapping(given)
+    overlap = {"overlap": windows, "stride": None, "seam": "cut", "scheme": "explicit"}
+    return Protocol.from_mapping({**given, **overlap})
 
 
 def model_fps(cfg: DictConfig) -> float:
@@ -255,7 +269,7 @@ def run_predict_stage(
     out_dir.mkdir(parents=True, exist_ok=True)
     p, started = cfg.predict, time.perf_counter()
     model, meta, _ = load_checked_model(cfg, video_checkpoint)
-    protocol = Protocol.from_mapping(plain(cfg.eval))
+    protocol = prediction_protocol(cfg)
     fps, kind = model_fps(cfg), str(cfg.video.get("features", "backbone"))
     inputs = read_predict_input(
         p.input,

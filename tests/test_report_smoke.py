@@ -75,6 +75,7 @@ def test_report_runs_two_rows_at_two_seeds_and_judges_their_claims(tmp_path: Pat
     assert f"| pelvis=mid(2,3) | PA: pred→gt similarity | {windows} |" in card
     # the protocol card, with its frames and the training recipe
     assert card.endswith("| 80 frames, 2 sequences | recipe: paper losses (no latent matching)`")
+    assert "% of accel terms across a window seam | 80 frames" in card  # the seam fraction
     command = (f"python src/run.py -m experiment=ci stage=all paths.root_dir={tmp_path} trainer=ci"
                " +ablation=no_pretrained_vae seed=0,1")  # fmt: skip
     assert command in md.splitlines()  # the exact command of the row not run

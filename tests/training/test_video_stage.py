@@ -138,6 +138,11 @@ def test_eval_stage_scores_every_test_set_with_the_protocol(root, trained, plain
             assert key in metrics and metrics[key] == metrics[key], key  # present, not NaN
     assert "post-filter=none" in plain["protocol"]
     assert "W=12 stride 8 (O=4) seam=cut" in plain["protocol"]
+    # The share of acceleration terms across a seam, per test set (2 sequences of 40 frames).
+    seams = Protocol(window=12, stride=8, overlap=None, seam="cut").seam_fraction([40, 40])
+    assert 0 < seams < 1
+    for counts in plain["counts"].values():
+        assert counts["seam_fraction"] == pytest.approx(seams)
     filtered = eval_stage.run_eval_stage(_cfg(root, "+ablation=slerp_filter"),
                                           root / "eval" / "slerp", out / "model.pt")  # fmt: skip
     assert "post-filter=average" in filtered["protocol"]
@@ -194,7 +199,9 @@ def test_eval_stage_writes_the_arrays_the_figures_read(root, trained, plain_eval
             assert mpjpe.mean() == pytest.approx(entry["mpjpe"], rel=1e-9)
             # The figure's error from the joints is the scored curve (mm/frame²).
             assert accel_error_per_frame(mrr, gt) == pytest.approx(accel, rel=1e-9)
-        assert written["counts"][test] == {"n_frames": frames, "n_sequences": 2}
+        counts = written["counts"][test]
+        assert (counts["n_frames"], counts["n_sequences"]) == (frames, 2)
+        assert 0 < counts["seam_fraction"] < 1
         assert f"{frames} frames, 2 sequences" in per_sequence[test]["card"]
         # mrr_joints are the joints the metrics were computed from.
         again = evaluate([EvalSequence(n, joints[f"{test}/{n}/mrr_joints"],

@@ -78,6 +78,9 @@ def _counted_card(protocol: Any, counts: Any) -> str | None:
     frames, sequences = counts.get("n_frames"), counts.get("n_sequences")
     if not all(isinstance(n, int) and not isinstance(n, bool) for n in (frames, sequences)):
         return None
+    seams = counts.get("seam_fraction")
+    if isinstance(seams, float) and math.isfinite(seams):
+        protocol = f"{protocol} | {100 * seams:.1f} % of accel terms across a window seam"
     return f"{protocol} | {frames} frames, {sequences} sequences"
 
 

@@ -217,7 +217,8 @@ def evaluate_sequences(
     within-window motion of :mod:`meva.evaluation.motion` on common-14 joints, segmented by the
     protocol's windows: ``gt_motion``, ``motion_error`` and ``motion_reproduced`` of the output
     and, for MEVA, ``vme_motion_error`` and ``vme_motion_reproduced`` of the VME pose), the
-    per-sequence values, ``n_frames`` (evaluated frames), ``n_sequences``, the protocol ``card``
+    per-sequence values, ``n_frames`` (evaluated frames), ``n_sequences``, ``seam_fraction`` (of
+    the kept acceleration terms, those across a window seam), the protocol ``card``
     and ``per_frame``: per sequence its ``accel_error`` (T−2,) and ``mpjpe`` (T,) curves of
     :func:`meva.evaluation.evaluate` (protocol units, NaN where a term or frame was excluded).
 
@@ -275,6 +276,7 @@ def evaluate_sequences(
         "per_frame": {k: _per_frame(result.per_frame[k], n) for k, n in frames.items()},
         "n_frames": result.n_frames,
         "n_sequences": result.n_sequences,
+        "seam_fraction": result.seam_fraction,
         "card": f"{result.card} | precision={precision}",
         "pve": "computed" if with_verts else "not computed: some sequences have no SMPL labels",
     }
@@ -372,7 +374,8 @@ def run_eval_stage(
     ``cfg.video`` under the protocol ``cfg.eval``. Writes into ``out_dir``:
 
     - ``metrics.json`` (returned): ``test`` (per test set its metrics), ``counts`` (per test set
-      ``n_frames``, the evaluated frames, and ``n_sequences``), ``protocol`` (the card),
+      ``n_frames``, the evaluated frames, ``n_sequences`` and ``seam_fraction``), ``protocol``
+      (the card),
       ``val``, ``model``, ``recipe`` (:func:`training_recipe`), ``selected``,
       ``optimized_metric`` (the validation PA-MPJPE);
     - ``metrics.md`` (a table with the card) and ``per_sequence.json`` (per test set the
@@ -411,7 +414,8 @@ def run_eval_stage(
         log.info("test %s: MPJPE %.1f, PA-MPJPE %.1f, ACC-ERR %.2f (%s)", name, m["mpjpe"],
                  m["pa_mpjpe"], m["accel_error"], results[name]["card"])  # fmt: skip
         _log_motion(name, m)
-    counts = {k: {"n_frames": int(v["n_frames"]), "n_sequences": int(v["n_sequences"])}
+    counts = {k: {"n_frames": int(v["n_frames"]), "n_sequences": int(v["n_sequences"]),
+                  "seam_fraction": float(v["seam_fraction"])}
               for k, v in results.items()}  # fmt: skip
     card = f"{protocol.card()} | precision={run_precision(cfg)}"
     summary = {

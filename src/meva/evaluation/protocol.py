@@ -65,7 +65,7 @@ class Protocol:
       H36M-17), or ``none``.
     - ``window``, ``overlap``, ``seam``: long-sequence inference (:mod:`meva.evaluation.windows`).
     - ``stride``: when given, every model runs over windows ``stride`` frames apart: the overlap
-      is ``window − stride`` (``overlap`` must then be None) — ``eval=fair``.
+      is ``window − stride`` (``overlap`` must then be None) — ``eval=default`` (stride 8).
     - ``scheme``: ``explicit`` (the fields above) or a model name of :data:`ORIGINAL_SCHEMES`
       (``vibe``, ``meva``): that original code's own overlap and seam (``overlap``, ``seam`` and
       ``stride`` must then be None) — ``eval=paper``.

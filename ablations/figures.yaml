@@ -31,3 +31,17 @@ figures:
       - id: meva
         label: MEVA
         overrides: []
+  - id: fig4_coarse_fine_vae_encoder
+    kind: coarse_vs_fine
+    title: Fig. 4 (not in the paper) — coarse and refined motion, code from the VAE encoder
+    caption: >-
+      As Fig. 4, for MEVA whose motion code is the frozen VAE encoder's μ of per-frame coarse poses
+      (+ablation=vae_encoder_code, issue #20): the coarse VME motion follows the trajectory inside
+      each window instead of holding one pose.
+    test_set: {synthetic: wild, vibe_db: 3dpw}
+    seed: 0
+    joint: rwrist
+    rows:
+      - id: meva_vae_encoder_code
+        label: MEVA, code from the VAE encoder
+        overrides: ["+ablation=vae_encoder_code"]

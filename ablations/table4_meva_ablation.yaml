@@ -3,7 +3,8 @@
 title: Table 4 — ablation of MEVA
 caption: >-
   MEVA with only its coarse VME output (no MRR refinement), MEVA whose VAE decoder is trained
-  from scratch with the rest instead of pretrained on motion capture, and MEVA.
+  from scratch with the rest instead of pretrained on motion capture, and MEVA; the last row (not
+  in the paper) takes MEVA's motion code from the frozen VAE encoder of per-frame coarse poses.
 stage: eval
 seeds: [0, 1, 2]
 metrics:
@@ -35,3 +36,9 @@ rows:
     overrides: []
     paper:
       3DPW: {mpjpe: 86.9, pa_mpjpe: 54.7, accel_error: 11.6}
+  # Not in the paper (issue #20): the motion code is the frozen VAE encoder's μ of per-frame
+  # coarse poses instead of E_motion's (docs/models.md); no paper value.
+  - id: meva_vae_encoder_code
+    label: MEVA, code from the VAE encoder of coarse poses (not in the paper)
+    overrides: ["+ablation=vae_encoder_code"]
+    in_paper: false

@@ -15,7 +15,7 @@ from meva.geometry.body import BodyModel
 from meva.models.meva import MEVA
 from meva.models.vae import MotionVAE
 from meva.models.vibe import VIBE
-from meva.training.video_model import build_video_model
+from meva.training.video_model import build_video_model, check_model_config
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 ABLATIONS = sorted(p.stem for p in (CONF / "ablation").glob("*.yaml"))
@@ -39,6 +39,8 @@ EXPECTED: dict[str, set[str]] = {
     "slerp_filter": {"eval.post_filter"},
     "latent_match": {"model.loss.w_latent"},
     "vme_motion": {"model.loss.w_vme_motion"},
+    "vae_encoder_code": {"model.motion_code", "model.loss.w_coarse"},
+    "vae_encoder_tuned": {"model.motion_code", "model.loss.w_coarse"},
     "latent_init": {"model.latent_init"},
 }
 
@@ -150,3 +152,17 @@ def test_vibe_has_no_vae(ablation, seqlen, body) -> None:
 def test_the_window_ablations_set_model_vae_and_eval_windows_together(window: int) -> None:
     cfg = _compose(f"+ablation=window_{window}")
     assert cfg.model.seqlen == cfg.vae.model.window == cfg.eval.window == window
+
+
+@pytest.mark.parametrize(("other", "match"), [
+    ("no_pretrained_vae", "needs model.pretrained_vae=true"),
+    ("latent_init", "no model.latent_init"),
+])  # fmt: skip
+def test_vae_encoder_code_refuses_what_it_cannot_combine_with(other: str, match: str) -> None:
+    cfg = _compose(f"+ablation=[vae_encoder_code,{other}]")
+    with pytest.raises(ValueError, match=match):
+        check_model_config(OmegaConf.to_container(cfg.model, resolve=True))
+    model_cfg = OmegaConf.to_container(_compose("+ablation=vae_encoder_code").model, resolve=True)
+    check_model_config(model_cfg)  # alone it is fine
+    with pytest.raises(ValueError, match="motion_code: expected one of"):
+        check_model_config({**model_cfg, "motion_code": "gru"})

@@ -77,8 +77,8 @@ def test_report_runs_two_rows_at_two_seeds_and_judges_their_claims(tmp_path: Pat
     assert card.endswith("| 80 frames, 2 sequences | recipe: paper losses (no latent matching)`")
     assert "% of accel terms across a window seam | 80 frames" in card  # the seam fraction
     command = (f"python src/run.py -m experiment=ci stage=all paths.root_dir={tmp_path} trainer=ci"
-               " +ablation=no_pretrained_vae seed=0,1")  # fmt: skip
-    assert command in md.splitlines()  # the exact command of the row not run
+               " +ablation=no_pretrained_vae,vae_encoder_code seed=0,1")  # fmt: skip
+    assert command in md.splitlines()  # the exact command of the rows not run, one sweep
 
     claims = {(c["claim"], c["part"]): c for c in _csv(out / "claims.csv")}
     assert sorted({claim for claim, _ in claims}) == ["mrr_helps", "pretrained_vae_helps"]

@@ -51,7 +51,8 @@ from meva.geometry.rotations import aa_to_rot6d, rot6d_to_rotmat  # noqa: E402
 from meva.models.meva import MEVA  # noqa: E402
 from meva.models.vae import MotionVAE  # noqa: E402
 from meva.training.video_model import build_video_model, load_video_model  # noqa: E402
-from meva.video.dataset import VideoSequence, video_split  # noqa: E402
+from meva.video.dataset import VideoSequence  # noqa: E402
+from meva.video.sources import video_split  # noqa: E402
 
 log = logging.getLogger("diagnose_vme")
 ALPHAS = (0.0, 0.5, 1.0, 2.0, 3.0)

@@ -10,8 +10,8 @@ import torch
 from torch import nn
 
 from meva.geometry.body import BodyModel
-from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
-from meva.models.meva import MEVA, build_meva
+from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa, rotmat_to_rot6d
+from meva.models.meva import MEVA, build_meva, orthonormal_6d
 from meva.models.projection import camera_translation, project_to_crop
 from meva.models.regressor import IterativeRegressor
 from meva.models.temporal import TemporalEncoder
@@ -187,6 +187,65 @@ def test_no_pretrained_vae_trains_the_decoder_and_never_the_unused_encoder(body)
     encoder = [model.vae.encoder_rnn, model.vae.encoder_mlp, model.vae.mu_head,
                model.vae.logvar_head]  # fmt: skip
     assert all(p.grad is None and not p.requires_grad for m in encoder for p in m.parameters())
+
+
+def test_orthonormal_6d_keeps_the_rotation_and_makes_the_columns_exact() -> None:
+    g = torch.Generator().manual_seed(3)
+    raw = torch.randn(4, 144, generator=g)
+    exact = orthonormal_6d(raw)
+    cols = exact.reshape(4, 24, 2, 3)
+    assert torch.allclose(cols.norm(dim=-1), torch.ones(4, 24, 2), atol=1e-5)
+    assert torch.allclose((cols[..., 0, :] * cols[..., 1, :]).sum(-1), torch.zeros(4, 24),
+                          atol=1e-5)  # fmt: skip
+    # The same rotations as the raw 6D reads, and exact 6D passes through unchanged.
+    assert torch.allclose(rot6d_to_rotmat(exact.reshape(4, 24, 6)),
+                          rot6d_to_rotmat(raw.reshape(4, 24, 6)), atol=1e-5)  # fmt: skip
+    assert torch.allclose(orthonormal_6d(exact), exact, atol=1e-5)
+    assert not torch.allclose(exact, raw, atol=1e-2)
+
+
+def test_vae_encoder_code_is_the_frozen_encoders_mu_of_the_coarse_poses(body) -> None:
+    model = _meva(body, motion_code="vae_encoder").train()
+    assert model.motion_encoder is None and model.motion_code_source == "vae_encoder"
+    out = model(_features())
+    assert out["coarse_pose_6d"].shape == (2, W, 144) and out["coarse_cam"].shape == (2, W, 3)
+    mu = model.vae.encode(orthonormal_6d(out["coarse_pose_6d"]))[0]
+    assert torch.allclose(out["motion_z"], mu, atol=1e-6)
+    assert torch.allclose(out["vme_pose_6d"], model.decode_motion(mu, W), atol=1e-6)
+    # The coarse regressor starts from the identity pose (a VAE without normalisation): with no
+    # iterations its poses are the rest pose.
+    rest = rotmat_to_rot6d(torch.eye(3).expand(24, 3, 3)).reshape(144)
+    assert torch.allclose(model._coarse_start(), rest)
+    # The VME's loss reaches the coarse regressor through the frozen encoder; the VAE stays fixed.
+    out["vme_pose_6d"].square().sum().backward()
+    grads = [p.grad for p in model.coarse_regressor.decpose.parameters()]
+    assert all(g is not None and g.abs().sum() > 0 for g in grads)
+    assert all(p.grad is None and not p.requires_grad for p in model.vae.parameters())
+
+
+def test_vae_encoder_tuned_trains_the_encoder_and_never_the_decoder(body) -> None:
+    model = _meva(body, motion_code="vae_encoder_tuned").train()
+    assert model.motion_code_source == "vae_encoder_tuned" and not model.vae.training
+    model(_features())["joints3d"].square().sum().backward()
+    vae = model.vae
+    for module in (vae.encoder_rnn, vae.encoder_mlp, vae.mu_head):
+        assert all(p.requires_grad and p.grad is not None and p.grad.abs().sum() > 0
+                   for p in module.parameters())  # fmt: skip
+    frozen = [vae.logvar_head, vae.decoder_cell, vae.decoder_mlp, vae.decoder_out]
+    assert all(p.grad is None and not p.requires_grad for m in frozen for p in m.parameters())
+    paper = _meva(body)
+    with pytest.raises(ValueError, match="tune_encoder"):
+        MEVA(ste=paper.ste, motion_encoder=paper.motion_encoder, vae=paper.vae,
+             regressor=paper.regressor, body=body, seqlen=W, tune_encoder=True)  # fmt: skip
+
+
+def test_vae_encoder_code_refuses_a_fresh_vae_and_latent_init(body) -> None:
+    with pytest.raises(ValueError, match="pretrained_vae=True"):
+        _meva(body, motion_code="vae_encoder", pretrained_vae=False)
+    with pytest.raises(ValueError, match="code_affine"):
+        _meva(body, motion_code="vae_encoder", code_affine=True)
+    with pytest.raises(ValueError, match="motion_code: expected one of"):
+        _meva(body, motion_code="gru")
 
 
 def test_no_ste_feeds_the_raw_features_to_e_motion_and_mrr(body) -> None:

@@ -21,9 +21,12 @@ TABLE4 = "table4_meva_ablation"
 NUMBERS = {("vme_only", 0): (120.0, 70.0, 15.0), ("vme_only", 1): (124.0, 72.0, 16.0),
            ("no_pretrained_vae", 0): (100.0, 60.0, 14.0),
            ("no_pretrained_vae", 1): (98.0, 61.0, 13.0),
-           ("meva", 0): (90.0, 55.0, 11.0), ("meva", 1): (92.0, 53.0, 12.0)}  # fmt: skip
+           ("meva", 0): (90.0, 55.0, 11.0), ("meva", 1): (92.0, 53.0, 12.0),
+           ("meva_vae_encoder_code", 0): (89.0, 54.0, 10.0),
+           ("meva_vae_encoder_code", 1): (88.0, 52.0, 10.5)}  # fmt: skip
 OVERRIDES = {"vme_only": ["+ablation=vme_only"],
-             "no_pretrained_vae": ["+ablation=no_pretrained_vae"], "meva": []}  # fmt: skip
+             "no_pretrained_vae": ["+ablation=no_pretrained_vae"], "meva": [],
+             "meva_vae_encoder_code": ["+ablation=vae_encoder_code"]}  # fmt: skip
 
 
 def _settings(tmp_path: Path, **options) -> ReportSettings:
@@ -112,7 +115,7 @@ def test_every_number_traces_to_a_key_listed_in_the_table(composer, tmp_path) ->
     generate(_settings(tmp_path, seeds=(0, 1)))
     md, store = _md(tmp_path), RunStore(tmp_path / "runs")
     lines = [r for r in _csv(tmp_path) if r["ours_mean"]]
-    assert len(lines) == 9  # 3 rows × 3 metrics
+    assert len(lines) == 12  # 4 rows × 3 metrics
     for line in lines:
         keys = line["keys"].split(";")
         assert len(keys) == int(line["n"]) == 2
@@ -275,7 +278,7 @@ def test_regenerating_from_the_same_store_gives_the_same_files(composer, tmp_pat
     assert all(p.read_text() == text for p, text in texts.items())
     index = texts[tmp_path / "reports" / "README.md"]
     assert "| Table 4 — ablation of MEVA | [table4_meva_ablation.md](table4_meva_ablation.md) · " \
-           "[csv](table4_meva_ablation.csv) | 3/3 rows done |" in index  # fmt: skip
+           "[csv](table4_meva_ablation.csv) | 4/4 rows done |" in index  # fmt: skip
     # Table 2: MEVA done; VIBE and the two keypoint rows (VIBE, MEVA) not run.
     assert "| 1/4 rows done (not run) |" in index
     # A calibration card beside the tables is linked from the index.

@@ -27,11 +27,12 @@ def body() -> BodyModel:
     return BodyModel.builtin()
 
 
-def _meva(body):
+def _meva(body, motion_code: str = "e_motion"):
     torch.manual_seed(0)
     vae = MotionVAE(window=W, latent_dim=5, encoder_hidden=8, decoder_hidden=8, mlp_hidden=[8],
                     init_mlp_hidden=[8])  # fmt: skip
-    return build_meva(D, vae, body, W, True, True, True, ENC, EMO, MRR).eval()
+    return build_meva(D, vae, body, W, True, True, True, ENC, EMO, MRR,
+                      motion_code=motion_code).eval()  # fmt: skip
 
 
 def test_predict_sequence_batches_windows_like_one_window_at_a_time(body) -> None:
@@ -215,3 +216,35 @@ def test_latent_init_starts_e_motion_with_the_spread_of_the_vaes_mu(body) -> Non
     assert "code_shift" not in _meva(body).state_dict()
     with pytest.raises(ValueError, match="without code_affine"):
         init_code_affine(_meva(body), parts)
+
+
+def test_coarse_term_is_the_paper_loss_on_the_coarse_regressors_output(body) -> None:
+    """w_coarse adds w · VideoLoss(coarse pose, shape, camera); it exists only for a MEVA whose
+    code comes from the VAE encoder of its coarse poses."""
+    from meva.models.projection import parameter_outputs
+
+    model = _meva(body, motion_code="vae_encoder").train()
+    batch = _latent_batch(model)
+    protocol = Protocol(window=W, overlap=0, seam="none")
+    plain = VideoLitModule(model, VideoLoss(), protocol)
+    coarse = VideoLitModule(model, VideoLoss(), protocol, w_coarse=0.5)
+    torch.manual_seed(1)
+    base, _ = plain._generator_loss(batch)
+    torch.manual_seed(1)  # the same dropout draws
+    total, terms = coarse._generator_loss(batch)
+    torch.manual_seed(1)
+    pred = model(batch["features"], with_smpl24=False)
+    outputs = parameter_outputs(body, pred["coarse_pose_6d"], pred["coarse_shape"],
+                                pred["coarse_cam"], with_smpl24=False)  # fmt: skip
+    expected, _ = VideoLoss()(outputs, batch)
+    assert terms["coarse"].item() == pytest.approx(expected.item(), rel=1e-5)
+    assert (total - base).item() == pytest.approx(0.5 * expected.item(), rel=1e-4)
+    assert expected.item() > 0
+    with pytest.raises(ValueError, match="has no coarse regressor"):
+        VideoLitModule(_meva(body), VideoLoss(), protocol, w_coarse=1.0)
+    with pytest.raises(ValueError, match="w_coarse: expected a weight"):
+        VideoLitModule(model, VideoLoss(), protocol, w_coarse=-1.0)
+    tuned = _meva(body, motion_code="vae_encoder_tuned")
+    with pytest.raises(ValueError, match="would come from the VAE encoder this model trains"):
+        VideoLitModule(tuned, VideoLoss(), protocol, w_latent=1.0)
+    VideoLitModule(tuned, VideoLoss(), protocol, w_coarse=1.0)

@@ -258,6 +258,12 @@ def test_within_window_motion_is_scored_on_the_protocols_windows(root, trained, 
     latent = {"loss": {"w_latent": 10.0}}
     assert eval_stage.training_recipe(latent) == ("paper losses + latent matching "
                                                   "w_latent=10 (not in the paper)")  # fmt: skip
+    every = {"motion_code": "vae_encoder", "latent_init": "vae_mu",
+             "loss": {"w_latent": 10.0, "w_vme_motion": 1000.0, "w_coarse": 1.0}}  # fmt: skip
+    assert eval_stage.training_recipe(every) == (
+        "paper losses + motion code = VAE encoder of coarse poses, w_coarse=1 + latent init "
+        "vae_mu + latent matching w_latent=10 + VME-motion loss w_vme_motion=1000 (not in the "
+        "paper)")  # fmt: skip
 
     body = build_body_model(**OmegaConf.to_container(cfg.body))
     model, _ = load_video_model(trained[0] / "model.pt", body)

@@ -7,6 +7,13 @@ Per window of T ≤ W frames of features (N, T, D):
    ``use_ste=False`` (``+ablation=no_ste``) there is no STE: E_motion and MRR read the raw features.
 2. **E_motion** (the same encoder class: 2-layer bidirectional GRU, tanh, linear to the VAE's
    latent size, mean over time) gives one motion code z (N, latent) per window, deterministically.
+   With ``motion_code="vae_encoder"`` (not in the paper, issue #20; ``+ablation=vae_encoder_code``)
+   there is no E_motion GRU: a per-frame *coarse regressor* (an IterativeRegressor like MRR,
+   started from the VAE's mean pose) estimates each frame's pose, and the frozen VAE encoder's μ
+   of that window of poses (orthonormalised 6D) is the code — the temporal compression is done by
+   the encoder trained on the motion corpus, not learnt again from the video's few windows.
+   ``"vae_encoder_tuned"`` starts from that encoder and trains it on with the rest (its μ head and
+   GRU; the decoder stays frozen).
 3. **VME**: the VAE decoder turns z into the coarse motion (N, T, 144) (6D, column layout), the
    first T of its autoregressive steps. VAErecV2 (``initial_frame="predicted"``) predicts its first
    frame from z with its own (frozen) MLP; for VAErec (``"given"``) a small **trainable** MLP
@@ -23,7 +30,9 @@ Per window of T ≤ W frames of features (N, T, D):
 Outputs (:func:`~meva.models.projection.parameter_outputs`) per frame: ``cam`` (s, tx, ty),
 ``pose_6d``, ``rotmat``, ``pose_aa``, ``shape``, ``joints3d`` (common-14), ``joints3d_smpl24``,
 ``kp2d`` (crop-normalised, §3.8 camera), plus ``vme_pose_6d`` (the coarse VME motion) and
-``motion_z``. The mean shape and camera are buffers set from the training data
+``motion_z``; with ``motion_code="vae_encoder"`` also the coarse regressor's per-frame
+``coarse_pose_6d``, ``coarse_shape`` and ``coarse_cam`` (its own loss, ``model.loss.w_coarse``).
+The mean shape and camera are buffers set from the training data
 (:meth:`MEVA.set_mean_parameters`): SPIN's mean-parameter file is not available here.
 """
 
@@ -33,15 +42,27 @@ import torch
 from torch import nn
 
 from meva.geometry.body import BodyModel
+from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_rot6d
 from meva.models.projection import NUM_POSE_JOINTS, parameter_outputs
-from meva.models.regressor import IterativeRegressor
+from meva.models.regressor import IterativeRegressor, RegressorOutput
 from meva.models.temporal import TemporalEncoder
 from meva.models.vae import MotionVAE
 
-__all__ = ["MEVA", "build_meva", "check_window_features"]
+__all__ = ["MEVA", "MOTION_CODES", "build_meva", "check_window_features"]
 
 _POSE_DIM = NUM_POSE_JOINTS * 6
 _CAM_DIM = 3
+# Where the motion code comes from: "e_motion" (the paper: a GRU over the window's features),
+# "vae_encoder" (per-frame coarse poses through the frozen VAE encoder; issue #20) or
+# "vae_encoder_tuned" (the same, the encoder trained on with the video losses, the decoder frozen).
+MOTION_CODES = ("e_motion", "vae_encoder", "vae_encoder_tuned")
+
+
+def orthonormal_6d(pose_6d: torch.Tensor) -> torch.Tensor:
+    """(…, 144) 6D poses → the same rotations as exact (orthonormal) 6D: a regressor's raw 6D
+    has columns of any length, which the VAE encoder, trained on exact 6D, reads as another pose."""
+    shape = pose_6d.shape
+    return rotmat_to_rot6d(rot6d_to_rotmat(pose_6d.reshape(*shape[:-1], -1, 6))).reshape(shape)
 
 
 def check_window_features(features: object, feature_dim: int, max_frames: int | None) -> None:
@@ -73,7 +94,8 @@ class MEVA(nn.Module):
     """STE → E_motion → VME → MRR over windows of features; see the module docstring.
 
     Build it with :func:`build_meva` from the ``model`` config. Args: ``ste`` (None without
-    STE), ``motion_encoder`` (output size = the VAE's latent size, mean pooling), ``vae``,
+    STE), ``motion_encoder`` (output size = the VAE's latent size, mean pooling; None with
+    ``coarse_regressor``, which makes the code the frozen VAE encoder's μ of its poses), ``vae``,
     ``regressor`` (its ``refine_pose`` is ``use_mrr``), ``body``, ``pretrained_vae`` (freeze the
     VAE), ``init_mlp_hidden`` (VAErec's trainable first-frame MLP; unused for VAErecV2) and
     ``seqlen`` (the training window, ≤ the VAE's W), ``code_affine`` (a fixed per-dimension
@@ -83,7 +105,7 @@ class MEVA(nn.Module):
     def __init__(
         self,
         ste: TemporalEncoder | None,
-        motion_encoder: TemporalEncoder,
+        motion_encoder: TemporalEncoder | None,
         vae: MotionVAE,
         regressor: IterativeRegressor,
         body: BodyModel,
@@ -91,17 +113,32 @@ class MEVA(nn.Module):
         pretrained_vae: bool = True,
         init_mlp_hidden: int = 256,
         code_affine: bool = False,
+        coarse_regressor: IterativeRegressor | None = None,
+        tune_encoder: bool = False,
     ) -> None:
         super().__init__()
-        self.feature_dim = motion_encoder.input_dim if ste is None else ste.input_dim
+        if (motion_encoder is None) == (coarse_regressor is None):
+            raise ValueError("MEVA takes exactly one of motion_encoder (E_motion, the paper) and "
+                             "coarse_regressor (motion_code=vae_encoder)")  # fmt: skip
+        code_input = motion_encoder if motion_encoder is not None else coarse_regressor
+        reads = code_input.input_dim if motion_encoder is not None else code_input.feature_dim
+        self.feature_dim = reads if ste is None else ste.input_dim
         step_dim = self.feature_dim if ste is None else ste.output_dim
-        if motion_encoder.input_dim != step_dim or regressor.feature_dim != step_dim:
+        if reads != step_dim or regressor.feature_dim != step_dim:
             raise ValueError(
                 f"E_motion and MRR read {'raw' if ste is None else 'STE'} features of size "
-                f"{step_dim}; got E_motion input {motion_encoder.input_dim}, MRR input "
+                f"{step_dim}; got E_motion input {reads}, MRR input "
                 f"{regressor.feature_dim}"
             )
-        if motion_encoder.pooling != "mean" or motion_encoder.output_dim != vae.latent_dim:
+        if coarse_regressor is not None and (
+            not pretrained_vae or code_affine or coarse_regressor.pose_dim != _POSE_DIM
+        ):
+            raise ValueError("motion_code=vae_encoder reads the code from the pretrained, frozen "
+                             "VAE encoder: it needs pretrained_vae=True, no code_affine "
+                             "(latent_init) and a 144-d coarse pose")  # fmt: skip
+        if motion_encoder is not None and (
+            motion_encoder.pooling != "mean" or motion_encoder.output_dim != vae.latent_dim
+        ):
             raise ValueError(
                 f"E_motion must pool over time (pooling=mean) to the VAE's latent size "
                 f"{vae.latent_dim}; got pooling={motion_encoder.pooling!r}, output "
@@ -117,6 +154,11 @@ class MEVA(nn.Module):
             )
         self.ste = ste
         self.motion_encoder = motion_encoder
+        self.coarse_regressor = coarse_regressor
+        if tune_encoder and coarse_regressor is None:
+            raise ValueError("tune_encoder: only a MEVA whose code is the VAE encoder's "
+                             "(motion_code=vae_encoder_tuned) trains that encoder")  # fmt: skip
+        self.tune_encoder = bool(tune_encoder)
         self.vae = vae
         self.regressor = regressor
         self.body = body
@@ -144,7 +186,9 @@ class MEVA(nn.Module):
         return self.ste is not None
 
     def _freeze_vae(self) -> None:
-        """The encoder is unused by MEVA: always frozen. The rest only with ``pretrained_vae``."""
+        """The encoder is frozen (E_motion's MEVA does not use it) unless ``tune_encoder``
+        (its GRU, MLP and μ head train; log σ² is never used). The rest only with
+        ``pretrained_vae``."""
         encoder = (self.vae.encoder_rnn, self.vae.encoder_mlp, self.vae.mu_head,
                    self.vae.logvar_head)  # fmt: skip
         for module in encoder:
@@ -152,6 +196,9 @@ class MEVA(nn.Module):
         if self.pretrained_vae:
             self.vae.requires_grad_(False)
             self.vae.eval()
+        if self.tune_encoder:  # in eval mode still: the encoder has no dropout or batch norm
+            for module in encoder[:3]:
+                module.requires_grad_(True)
 
     def train(self, mode: bool = True) -> MEVA:
         """As ``nn.Module.train``, but a pretrained (frozen) VAE always stays in eval mode."""
@@ -176,8 +223,44 @@ class MEVA(nn.Module):
         self.mean_shape.copy_(shape)
         self.mean_cam.copy_(cam)
 
-    def motion_code(self, step_features: torch.Tensor) -> torch.Tensor:
-        """E_motion: (N, T, F) → z (N, latent); with ``code_affine``, shift + scale ⊙ E(x)."""
+    @property
+    def motion_code_source(self) -> str:
+        """``"e_motion"`` (the paper), ``"vae_encoder"`` or ``"vae_encoder_tuned"`` (see the
+        module docstring)."""
+        if self.coarse_regressor is None:
+            return "e_motion"
+        return "vae_encoder_tuned" if self.tune_encoder else "vae_encoder"
+
+    def _coarse_start(self) -> torch.Tensor:
+        """The coarse regressor's starting pose (144,): the VAE's normalisation mean as exact 6D
+        where it has one (``vae.model.normalize``), else the identity (rest) pose."""
+        mean = self.vae.pose_mean.reshape(-1, 2, 3)
+        if self.vae.normalize and bool((mean.norm(dim=-1) > 1e-3).all()):
+            return orthonormal_6d(self.vae.pose_mean)
+        eye = torch.eye(3, dtype=mean.dtype, device=mean.device).expand(NUM_POSE_JOINTS, 3, 3)
+        return rotmat_to_rot6d(eye).reshape(_POSE_DIM)
+
+    def coarse_poses(self, step_features: torch.Tensor) -> RegressorOutput:
+        """The coarse regressor (``vae_encoder`` models only): (N, T, F) → per-frame pose,
+        shape and camera rows (N·T, ·), from the VAE's mean pose and the mean shape and camera."""
+        if self.coarse_regressor is None:
+            raise ValueError("coarse_poses: this MEVA reads its code with E_motion (no coarse "
+                             "regressor)")  # fmt: skip
+        N, T, _ = step_features.shape
+        return self.coarse_regressor(step_features.reshape(N * T, -1), self._coarse_start(),
+                                     self.mean_shape,
+                                     self.mean_cam)  # fmt: skip
+
+    def motion_code(
+        self, step_features: torch.Tensor, coarse: RegressorOutput | None = None
+    ) -> torch.Tensor:
+        """(N, T, F) → z (N, latent). E_motion (with ``code_affine``, shift + scale ⊙ E(x)); or,
+        for ``vae_encoder`` models, the frozen VAE encoder's μ of the coarse poses (``coarse``,
+        computed here when not given)."""
+        if self.coarse_regressor is not None:
+            N, T, _ = step_features.shape
+            coarse = self.coarse_poses(step_features) if coarse is None else coarse
+            return self.vae.encode(orthonormal_6d(coarse.pose.reshape(N, T, _POSE_DIM)))[0]
         z = self.motion_encoder(step_features)
         return self.code_shift + self.code_scale * z if self.code_affine else z
 
@@ -208,7 +291,8 @@ class MEVA(nn.Module):
         check_window_features(features, self.feature_dim, self.vae.window)
         N, T, _ = features.shape
         step = self.ste(features) if self.ste is not None else features
-        z = self.motion_code(step)
+        coarse = self.coarse_poses(step) if self.coarse_regressor is not None else None
+        z = self.motion_code(step, coarse)
         vme = self.decode_motion(z, T)
         refined = self.regressor(
             step.reshape(N * T, -1), vme.reshape(N * T, _POSE_DIM), self.mean_shape, self.mean_cam
@@ -223,6 +307,10 @@ class MEVA(nn.Module):
         )
         out["vme_pose_6d"] = vme
         out["motion_z"] = z
+        if coarse is not None:
+            out["coarse_pose_6d"] = coarse.pose.reshape(N, T, _POSE_DIM)
+            out["coarse_shape"] = coarse.shape.reshape(N, T, -1)
+            out["coarse_cam"] = coarse.cam.reshape(N, T, _CAM_DIM)
         return out
 
 
@@ -239,20 +327,31 @@ def build_meva(
     regressor: dict,
     init_mlp_hidden: int = 256,
     code_affine: bool = False,
+    motion_code: str = "e_motion",
 ) -> MEVA:
     """MEVA from the ``model`` config's blocks: ``encoder`` (the STE's TemporalEncoder
-    arguments), ``motion_encoder`` (E_motion's), ``regressor`` (the IterativeRegressor's); the
+    arguments), ``motion_encoder`` (E_motion's), ``regressor`` (the IterativeRegressor's, also
+    the coarse regressor's with ``motion_code="vae_encoder"``, where E_motion is not built); the
     sizes that follow from the data and the VAE (feature size, latent size) are filled in here.
     An unknown key in a block raises a TypeError naming it."""
+    if motion_code not in MOTION_CODES:
+        raise ValueError(f"model.motion_code: expected one of {MOTION_CODES}, got {motion_code!r}")
     ste = (
         TemporalEncoder(input_dim=feature_dim, output_dim=feature_dim, **encoder)
         if use_ste
         else None
     )
     step_dim = feature_dim if ste is None else ste.output_dim
-    e_motion = TemporalEncoder(input_dim=step_dim, output_dim=vae.latent_dim, **motion_encoder)
+    e_motion = coarse = None
+    if motion_code == "e_motion":
+        e_motion = TemporalEncoder(input_dim=step_dim, output_dim=vae.latent_dim,
+                                   **motion_encoder)  # fmt: skip
+    else:
+        coarse = IterativeRegressor(feature_dim=step_dim, pose_dim=_POSE_DIM, **regressor)
     mrr = IterativeRegressor(feature_dim=step_dim, pose_dim=_POSE_DIM, refine_pose=use_mrr,
                              **regressor)  # fmt: skip
     return MEVA(ste=ste, motion_encoder=e_motion, vae=vae, regressor=mrr, body=body,
                 seqlen=seqlen, pretrained_vae=pretrained_vae,
-                init_mlp_hidden=init_mlp_hidden, code_affine=code_affine)  # fmt: skip
+                init_mlp_hidden=init_mlp_hidden, code_affine=code_affine,
+                coarse_regressor=coarse,
+                tune_encoder=motion_code == "vae_encoder_tuned")  # fmt: skip

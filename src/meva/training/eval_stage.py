@@ -322,11 +322,25 @@ def _coarse_for(model: MEVA | VIBE) -> bool:
 
 def training_recipe(model_cfg: Mapping[str, Any]) -> str:
     """Which training recipe a video model's resolved ``model`` config ran, in words: the
-    paper's losses, or with the latent-matching term (not in the paper, issue #20)."""
-    w_latent = float(model_cfg.get("loss", {}).get("w_latent", 0.0))
-    if w_latent > 0:
-        return f"paper losses + latent matching w_latent={w_latent:g} (not in the paper)"
-    return "paper losses (no latent matching)"
+    paper's losses, or with each switch of issue #20 that is on (none is in the paper): the motion
+    code from the VAE encoder of coarse poses, the latent initialisation, latent matching and
+    the VME-motion loss."""
+    loss = model_cfg.get("loss", {})
+    extras = []
+    motion_code = model_cfg.get("motion_code", "e_motion")
+    if motion_code != "e_motion":
+        tuned = " (tuned)" if motion_code == "vae_encoder_tuned" else ""
+        extras.append(f"motion code = VAE encoder{tuned} of coarse poses, "
+                      f"w_coarse={float(loss.get('w_coarse', 0.0)):g}")  # fmt: skip
+    if model_cfg.get("latent_init", "none") != "none":
+        extras.append(f"latent init {model_cfg['latent_init']}")
+    if float(loss.get("w_latent", 0.0)) > 0:
+        extras.append(f"latent matching w_latent={float(loss['w_latent']):g}")
+    if float(loss.get("w_vme_motion", 0.0)) > 0:
+        extras.append(f"VME-motion loss w_vme_motion={float(loss['w_vme_motion']):g}")
+    if not extras:
+        return "paper losses (no latent matching)"
+    return f"paper losses + {' + '.join(extras)} (not in the paper)"
 
 
 def _log_motion(test: str, m: Mapping[str, float]) -> None:

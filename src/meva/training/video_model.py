@@ -24,7 +24,7 @@ from typing import Any
 import torch
 
 from meva.geometry.body import BodyModel
-from meva.models.meva import MEVA, build_meva
+from meva.models.meva import MEVA, MOTION_CODES, build_meva
 from meva.models.regressor import IterativeRegressor
 from meva.models.temporal import TemporalEncoder
 from meva.models.vae import MotionVAE
@@ -92,13 +92,16 @@ def load_pretrained_vae(
 _SHARED_MODEL_KEYS = frozenset({"name", "seqlen", "encoder", "regressor", "loss", "training"})
 MODEL_KEYS: Mapping[str, frozenset[str]] = {
     "meva": _SHARED_MODEL_KEYS | {"use_ste", "use_mrr", "pretrained_vae", "motion_encoder",
-                                  "init_mlp_hidden", "latent_init"},
+                                  "init_mlp_hidden", "latent_init", "motion_code"},
     "vibe": _SHARED_MODEL_KEYS | {"discriminator"},
 }  # fmt: skip
 # model.latent_init (absent = "none", the paper): "vae_mu" gives E_motion's code a fixed
 # per-dimension shift and scale so that at the start of training the codes of the training windows
 # have the mean and spread of the frozen VAE's μ of those windows (issue #20).
 LATENT_INITS = ("none", "vae_mu")
+# model.motion_code (absent = "e_motion", the paper): "vae_encoder" reads the motion code as the
+# frozen VAE encoder's μ of per-frame coarse poses, "vae_encoder_tuned" the same with the encoder
+# trained on (meva.models.meva; issue #20).
 TRAINING_KEYS = frozenset({
     "lr", "weight_decay", "batch_size", "iters_per_epoch", "epochs", "lr_patience", "lr_factor",
     "grad_clip_norm", "num_workers", "eval_chunk_size", "val_every_n_epochs", "disc_lr",
@@ -130,13 +133,22 @@ def check_model_config(model_cfg: Mapping[str, Any]) -> None:
         raise ValueError(
             f"model: unknown key(s) {sorted(unknown)}; expected {sorted(MODEL_KEYS[name])}"
         )
-    missing = MODEL_KEYS[name] - keys - {"discriminator", "latent_init"}  # optional ones
+    missing = MODEL_KEYS[name] - keys - {"discriminator", "latent_init", "motion_code"}  # optional
     latent_init = model_cfg.get("latent_init", "none")
     if latent_init not in LATENT_INITS:
         raise ValueError(f"model.latent_init: expected one of {LATENT_INITS}, got {latent_init!r}")
     if latent_init != "none" and not model_cfg.get("pretrained_vae", False):
         raise ValueError(f"model.latent_init={latent_init!r} places E_motion's codes on the "
                          "pretrained VAE's μ: it needs model.pretrained_vae=true")  # fmt: skip
+    motion_code = model_cfg.get("motion_code", "e_motion")
+    if motion_code not in MOTION_CODES:
+        raise ValueError(f"model.motion_code: expected one of {MOTION_CODES}, got {motion_code!r}")
+    if motion_code != "e_motion" and (
+        latent_init != "none" or not model_cfg.get("pretrained_vae", False)
+    ):
+        raise ValueError(f"model.motion_code={motion_code} reads the code from the pretrained "
+                         "VAE's encoder: it needs model.pretrained_vae=true and no "
+                         f"model.latent_init (got {latent_init!r})")  # fmt: skip
     if missing:
         raise ValueError(f"model={name}: missing key(s) {sorted(missing)}")
     other = keys - MODEL_KEYS[name]
@@ -153,7 +165,7 @@ def check_model_config(model_cfg: Mapping[str, Any]) -> None:
         _check_block("discriminator", disc, MotionDiscriminator, set())
     for block, cls, filled in blocks:
         _check_block(block, model_cfg[block], cls, filled)
-    extra = ("w_motion_disc", "w_latent", "w_vme_motion")  # read by the training module
+    extra = ("w_motion_disc", "w_latent", "w_vme_motion", "w_coarse")  # the training module's
     loss = {k: v for k, v in model_cfg["loss"].items() if k not in extra}
     _check_block("loss", loss, VideoLoss, set())
     training = set(model_cfg["training"])
@@ -182,6 +194,7 @@ def build_video_model(
             regressor=dict(model_cfg["regressor"]),
             init_mlp_hidden=int(model_cfg["init_mlp_hidden"]),
             code_affine=model_cfg.get("latent_init", "none") != "none",
+            motion_code=model_cfg.get("motion_code", "e_motion"),
         )  # fmt: skip
     if name == "vibe":
         if vae is not None:

@@ -20,6 +20,10 @@ prediction, which validation and the ``eval`` stage share.
   ``w_vme_motion ·`` :func:`~meva.training.video_losses.window_motion_loss` of the coarse VME
   joints (the VME pose with the regressed shape, detached) on the windows with 3D labels in
   every frame (logged ``train/vme_motion``);
+- with ``w_coarse`` > 0 (MEVA with ``model.motion_code=vae_encoder`` only; not in the paper,
+  issue #20) the loss adds ``w_coarse ·`` the same :class:`VideoLoss` on the coarse regressor's
+  per-frame pose, shape and camera (the poses whose VAE-encoder μ is the motion code; logged
+  ``train/coarse``);
 - with a motion discriminator (VIBE's, optional) training switches to manual optimisation: one
   generator step on the losses plus ``w_motion_disc · E[(D(fake) − 1)²]``, then one
   discriminator step on ``w_motion_disc · (E[(D(real) − 1)²] + E[D(fake)²])`` with its own Adam;
@@ -49,6 +53,7 @@ from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
 from meva.evaluation.windows import run_windowed
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
+from meva.models.projection import parameter_outputs
 from meva.precision import full_precision, inference_precision
 from meva.training.lightning_hooks import TrainingHooks
 from meva.training.optim import adam_optimizer
@@ -178,6 +183,10 @@ def _check_latent_weight(model: nn.Module, w_latent: float) -> None:
             f"{'has no VAE' if not hasattr(model, 'vae') else 'trains its VAE from scratch'} "
             "(use it with model=meva and model.pretrained_vae=true, or set w_latent to 0)"
         )
+    if w_latent > 0 and getattr(model, "tune_encoder", False):
+        raise ValueError(f"model.loss.w_latent={w_latent}: the target μ would come from the VAE "
+                         "encoder this model trains (motion_code=vae_encoder_tuned); use "
+                         "motion_code=vae_encoder or set w_latent to 0")  # fmt: skip
 
 
 def _check_vme_motion_weight(model: nn.Module, w_vme_motion: float) -> None:
@@ -189,6 +198,19 @@ def _check_vme_motion_weight(model: nn.Module, w_vme_motion: float) -> None:
         raise ValueError(
             f"model.loss.w_vme_motion={w_vme_motion}: {type(model).__name__} has no coarse VME "
             "motion to supervise (use it with model=meva, or set it to 0)"
+        )
+
+
+def _check_coarse_weight(model: nn.Module, w_coarse: float) -> None:
+    """``model.loss.w_coarse`` must be ≥ 0, and > 0 only for a MEVA whose code comes from a
+    coarse regressor (``model.motion_code=vae_encoder``)."""
+    if isinstance(w_coarse, bool) or not isinstance(w_coarse, int | float) or not w_coarse >= 0:
+        raise ValueError(f"model.loss.w_coarse: expected a weight ≥ 0, got {w_coarse!r}")
+    if w_coarse > 0 and getattr(model, "coarse_regressor", None) is None:
+        raise ValueError(
+            f"model.loss.w_coarse={w_coarse}: {type(model).__name__} has no coarse regressor "
+            "(it supervises the per-frame poses of model.motion_code=vae_encoder; set it there, "
+            "or to 0)"
         )
 
 
@@ -207,8 +229,9 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
     ``discriminator`` attribute enables adversarial training), ``loss``, the optimiser and
     schedule settings, ``protocol`` (validation windows/seams; its post-filter is not applied),
     ``eval_chunk_size`` (windows per validation batch), ``w_motion_disc`` and the
-    discriminator's ``disc_lr`` / ``disc_weight_decay``, ``w_latent`` and ``w_vme_motion``
-    (the latent-matching and VME-motion terms' weights; 0 = off, the paper).
+    discriminator's ``disc_lr`` / ``disc_weight_decay``, ``w_latent``, ``w_vme_motion`` and
+    ``w_coarse`` (the latent-matching, VME-motion and coarse-pose terms' weights; 0 = off, the
+    paper).
     """
 
     def __init__(
@@ -228,12 +251,15 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         disc_weight_decay: float = 1e-4,
         w_latent: float = 0.0,
         w_vme_motion: float = 0.0,
+        w_coarse: float = 0.0,
     ) -> None:
         super().__init__()
         _check_latent_weight(model, w_latent)
         _check_vme_motion_weight(model, w_vme_motion)
+        _check_coarse_weight(model, w_coarse)
         self.w_latent = float(w_latent)
         self.w_vme_motion = float(w_vme_motion)
+        self.w_coarse = float(w_coarse)
         if not lr > 0 or weight_decay < 0 or lr_patience < 0 or not 0 < lr_factor < 1:
             raise ValueError(
                 "model.training: expected lr > 0, weight_decay ≥ 0, lr_patience ≥ 0 and "
@@ -305,6 +331,10 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
             motion = self._vme_motion_term(pred, batch)
             total = total + self.w_vme_motion * motion
             terms["vme_motion"] = motion.detach()
+        if self.w_coarse > 0:
+            coarse, _ = self.loss(self._coarse_outputs(pred), batch)
+            total = total + self.w_coarse * coarse
+            terms["coarse"] = coarse.detach()
         if self.discriminator is not None:
             fake = pred["pose_aa"][:, :, 1:].flatten(2)
             adv = _lsgan_real(self.discriminator(fake))
@@ -322,6 +352,12 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         with torch.no_grad():
             mu = self.model.vae.encode(rot6d)[0] if len(rot6d) else rot6d.new_zeros(0)
         return latent_match_loss(pred["motion_z"], mu, mask)
+
+    def _coarse_outputs(self, pred: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """The coarse regressor's per-frame parameters through the body and camera, as the
+        outputs :class:`VideoLoss` reads."""
+        return parameter_outputs(self.model.body, pred["coarse_pose_6d"], pred["coarse_shape"],
+                                 pred["coarse_cam"], with_smpl24=False)  # fmt: skip
 
     def _vme_motion_term(
         self, pred: Mapping[str, torch.Tensor], batch: Mapping[str, torch.Tensor]

@@ -368,6 +368,7 @@ def _lit_module(
     w_motion_disc = float(loss_cfg.pop("w_motion_disc", 0.5))
     w_latent = loss_cfg.pop("w_latent", 0.0)  # not in the paper: absent = off (issue #20)
     w_vme_motion = loss_cfg.pop("w_vme_motion", 0.0)  # likewise
+    w_coarse = loss_cfg.pop("w_coarse", 0.0)  # likewise
     return VideoLitModule(
         model=model, loss=VideoLoss(**loss_cfg),
         protocol=validation_protocol(int(model_cfg["seqlen"])),
@@ -377,7 +378,7 @@ def _lit_module(
         val_every_n_epochs=training["val_every_n_epochs"], w_motion_disc=w_motion_disc,
         disc_lr=training.get("disc_lr", 1e-4),
         disc_weight_decay=training.get("disc_weight_decay", 1e-4), w_latent=w_latent,
-        w_vme_motion=w_vme_motion,
+        w_vme_motion=w_vme_motion, w_coarse=w_coarse,
     )  # fmt: skip
 
 

@@ -105,7 +105,8 @@ def test_a_good_claim_loads(tmp_path: Path) -> None:
         ("table: table4_meva_ablation", "table: table9",
          "claims.yaml, claim 'c', part 1: 'table': 'table9' is not a table spec in ablations/"),
         ("row: meva,", "row: mevaa,", "claim 'c', part 1: 'row': 'mevaa' is not a row of "
-         "table4_meva_ablation; expected one of ['vme_only', 'no_pretrained_vae', 'meva', 'meva_vae_encoder_code']"),
+         "table4_meva_ablation; expected one of ['vme_only', 'no_pretrained_vae', 'meva', "
+         "'meva_vae_encoder_code']"),
         ("than: vme_only", "than: vme", "'than': 'vme' is not a row of table4_meva_ablation"),
         ("metric: mpjpe", "metric: pve", "'metric': 'pve' is not a metric of table4_meva_ablation"),
         ("direction: lower", "direction: below", "part 1: 'direction': 'below' is not a direction; "

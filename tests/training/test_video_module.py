@@ -99,6 +99,17 @@ def _latent_batch(model, n: int = 4) -> dict[str, torch.Tensor]:
             "betas": torch.zeros(n, W, 10), "w_smpl": w_smpl, "w_3d": torch.ones(n, W)}  # fmt: skip
 
 
+def _with_and_without(model, batch, **weights):
+    """The generator loss of ``model`` on ``batch`` without and with the extra terms
+    ``weights`` (the same dropout draws): (plain total, total, terms)."""
+    protocol = Protocol(window=W, overlap=0, seam="none")
+    torch.manual_seed(1)
+    base, _ = VideoLitModule(model, VideoLoss(), protocol)._generator_loss(batch)
+    torch.manual_seed(1)
+    total, terms = VideoLitModule(model, VideoLoss(), protocol, **weights)._generator_loss(batch)
+    return base, total, terms
+
+
 def test_latent_matching_pulls_e_motion_to_the_frozen_encoders_mu(body) -> None:
     """w_latent adds w · mean (z − μ)² over the fully labelled windows; only E_motion (and the
     STE under it) gets its gradient, never the VAE."""
@@ -107,12 +118,8 @@ def test_latent_matching_pulls_e_motion_to_the_frozen_encoders_mu(body) -> None:
     model = _meva(body).train()
     batch = _latent_batch(model)
     protocol = Protocol(window=W, overlap=0, seam="none")
-    plain = VideoLitModule(model, VideoLoss(), protocol)
     matched = VideoLitModule(model, VideoLoss(), protocol, w_latent=2.0)
-    torch.manual_seed(1)
-    base, _ = plain._generator_loss(batch)
-    torch.manual_seed(1)  # the same dropout draws
-    total, terms = matched._generator_loss(batch)
+    base, total, terms = _with_and_without(model, batch, w_latent=2.0)
     with torch.no_grad():
         rot6d = aa_to_rot6d(batch["pose"][[0, 2]].reshape(2, W, 24, 3)).reshape(2, W, 144)
         mu = model.vae.encode(rot6d)[0]
@@ -226,12 +233,7 @@ def test_coarse_term_is_the_paper_loss_on_the_coarse_regressors_output(body) -> 
     model = _meva(body, motion_code="vae_encoder").train()
     batch = _latent_batch(model)
     protocol = Protocol(window=W, overlap=0, seam="none")
-    plain = VideoLitModule(model, VideoLoss(), protocol)
-    coarse = VideoLitModule(model, VideoLoss(), protocol, w_coarse=0.5)
-    torch.manual_seed(1)
-    base, _ = plain._generator_loss(batch)
-    torch.manual_seed(1)  # the same dropout draws
-    total, terms = coarse._generator_loss(batch)
+    base, total, terms = _with_and_without(model, batch, w_coarse=0.5)
     torch.manual_seed(1)
     pred = model(batch["features"], with_smpl24=False)
     outputs = parameter_outputs(body, pred["coarse_pose_6d"], pred["coarse_shape"],

@@ -120,8 +120,8 @@ class MEVA(nn.Module):
         if (motion_encoder is None) == (coarse_regressor is None):
             raise ValueError("MEVA takes exactly one of motion_encoder (E_motion, the paper) and "
                              "coarse_regressor (motion_code=vae_encoder)")  # fmt: skip
-        code_input = motion_encoder if motion_encoder is not None else coarse_regressor
-        reads = code_input.input_dim if motion_encoder is not None else code_input.feature_dim
+        reads = (motion_encoder.input_dim if motion_encoder is not None
+                 else coarse_regressor.feature_dim)  # fmt: skip
         self.feature_dim = reads if ste is None else ste.input_dim
         step_dim = self.feature_dim if ste is None else ste.output_dim
         if reads != step_dim or regressor.feature_dim != step_dim:
@@ -247,9 +247,8 @@ class MEVA(nn.Module):
             raise ValueError("coarse_poses: this MEVA reads its code with E_motion (no coarse "
                              "regressor)")  # fmt: skip
         N, T, _ = step_features.shape
-        return self.coarse_regressor(step_features.reshape(N * T, -1), self._coarse_start(),
-                                     self.mean_shape,
-                                     self.mean_cam)  # fmt: skip
+        rows = step_features.reshape(N * T, -1)
+        return self.coarse_regressor(rows, self._coarse_start(), self.mean_shape, self.mean_cam)
 
     def motion_code(
         self, step_features: torch.Tensor, coarse: RegressorOutput | None = None

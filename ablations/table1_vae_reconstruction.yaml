@@ -9,6 +9,13 @@ caption: >-
   are our references, not rows of the paper.
 stage: vae
 seeds: [0, 1, 2]
+# The same table on real mocap (issue #14): trained on Bandai-Namco + the CMU training subjects,
+# scored on CMU performers it never saw (conf/motion/mocap.yaml), as the paper trains on AMASS
+# and scores 3DPW's motion. Built as reports/table1_vae_reconstruction_mocap.md.
+corpora:
+  - id: mocap
+    label: "real mocap: Bandai-Namco + CMU, held-out CMU performers"
+    overrides: [motion=mocap]
 metrics:
   - {id: mpjpe, label: MPJPE, unit: mm}
   - {id: pa_mpjpe, label: PA-MPJPE, unit: mm}

@@ -8,6 +8,13 @@ caption: >-
   no stand-in for MPI-INF-3DHP (with video=vibe_db the real test databases are used).
 stage: eval
 seeds: [0, 1, 2]
+# The same table on real motion (issue #14, experiment=mocap): the simulated benchmark films
+# Bandai-Namco + CMU training clips for training and the held-out CMU performers for val / test.
+# Built as reports/table2_sota_mocap.md.
+corpora:
+  - id: mocap
+    label: "real mocap: videos of Bandai-Namco + CMU, held-out CMU performers"
+    overrides: [motion=mocap]
 metrics:
   - {id: mpjpe, label: MPJPE, unit: mm}
   - {id: pa_mpjpe, label: PA-MPJPE, unit: mm}

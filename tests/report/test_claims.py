@@ -389,3 +389,48 @@ def test_a_wrong_claims_file_gets_an_error_page_and_no_verdicts(tmp_path) -> Non
     page = (tmp_path / "reports" / "claims.md").read_text()
     assert "claims.yaml, claim 'c', part 1: 'row': 'mevaa' is not a row of" in page
     assert not (tmp_path / "reports" / "claims.csv").exists()
+
+
+def test_a_corpus_variant_is_its_own_table_and_its_claims_are_judged_beside(
+    composer, tmp_path
+) -> None:
+    """Table 4 gains a variant on other data (``corpora``): its rows run with the variant's
+    overrides first, it is written as ``<table>_<id>``, and each claim that reads only Table 4
+    is judged on both; a claim reading supp. Table 3 (no variant) only on the base data."""
+    _fill(composer)
+    variant = "video.seed=7"  # other data, so other keys: the built-in benchmark filmed again
+    flipped = {"meva": "vme_only", "vme_only": "meva", "no_pretrained_vae": "no_pretrained_vae"}
+    for row in NUMBERS:
+        for seed in range(3):  # on the variant, meva and vme_only swap numbers
+            plan = plan_of(composer, "eval", [variant, *OVERRIDES[row]], seed, row)
+            make_done(plan, eval_metrics(*NUMBERS[flipped[row]][seed]))
+
+    def settings(**options) -> ReportSettings:
+        chosen = _settings(tmp_path, **options)
+        spec = chosen.specs_dir / f"{T4}.yaml"
+        spec.write_text(spec.read_text().replace(
+            "seeds: [0, 1, 2]\n",
+            f"seeds: [0, 1, 2]\ncorpora:\n  - {{id: refilmed, label: filmed again, "
+            f"overrides: [{variant}]}}\n", 1))  # fmt: skip
+        return chosen
+
+    summary = generate(settings(seeds=(0, 1, 2)))
+    assert summary.ok, (summary.spec_errors, [t.problems for t in summary.tables])
+    names = [t.spec.name for t in summary.tables]
+    assert f"{T4}_refilmed" in names and f"{S3}_refilmed" not in names
+    page = (tmp_path / "reports" / f"{T4}_refilmed.md").read_text()
+    assert page.startswith("# Table 4 — ") and "(filmed again)" in page.splitlines()[0]
+    verdicts = [(v.claim.id, v.corpus, v.verdict) for v in summary.claims]
+    base = "motion=synthetic, video=synthetic, body=builtin"
+    assert ("must_hold", base, "holds") in verdicts
+    assert ("must_hold", f"refilmed: {base}", "fails") in verdicts  # meva is the worse one there
+    assert [v for v in verdicts if v[0] == "read_from_another_table"] == [
+        ("read_from_another_table", base, "holds")]  # fmt: skip
+    assert len(verdicts) == len(CLAIMS) + sum(
+        1 for parts, _ in CLAIMS.values() if all(p not in ("missing", "mrr") for p in parts)
+    )
+    # Asking for the base table builds its variant too; a variant can be asked for alone.
+    only = generate(settings(tables=(T4,), figures=()))
+    assert [t.spec.name for t in only.tables] == [T4, f"{T4}_refilmed"]
+    alone = generate(settings(tables=(f"{T4}_refilmed",), figures=()))
+    assert [t.spec.name for t in alone.tables] == [f"{T4}_refilmed"]

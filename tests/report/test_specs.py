@@ -11,6 +11,7 @@ from report_fixtures import ABLATIONS, ROOT
 
 from meva.report.specs import (
     SpecError,
+    corpus_variants,
     load_figure_specs,
     load_table_spec,
     table_spec_paths,
@@ -169,3 +170,45 @@ def test_unknown_keys_are_reported_not_ignored_silently(tmp_path: Path) -> None:
     messages = [str(p) for p in spec.problems]
     assert any(m.startswith("t.yaml: unknown key(s) ['colour']") for m in messages)
     assert any(m.startswith("t.yaml, row 'meva': unknown key(s) ['overide']") for m in messages)
+
+
+def test_corpus_variants_are_tables_of_their_own_with_the_variants_overrides_first(
+    tmp_path: Path,
+) -> None:
+    text = GOOD.replace("seeds: [0]\n", "seeds: [0]\ncorpora:\n  - {id: real, label: real "
+                        "mocap, overrides: [motion=mocap]}\n").replace(
+                        "    overrides: []", "    overrides: [+ablation=no_ste]")  # fmt: skip
+    spec = load_table_spec(_write(tmp_path, text))
+    assert spec.problems == () and spec.base is None
+    (real,) = corpus_variants(spec)
+    assert (real.name, real.title, real.base, real.variant) == ("t_real", "T (real mocap)", "t",
+                                                                "real")  # fmt: skip
+    assert real.rows[0].overrides == ("motion=mocap", "+ablation=no_ste")
+    assert real.rows[0].paper == spec.rows[0].paper and real.corpora == ()
+    assert corpus_variants(load_table_spec(_write(tmp_path, GOOD))) == []
+    # The shipped real-motion variants: Tables 1 to 4, on motion=mocap (= experiment=mocap).
+    shipped = {p.stem: load_table_spec(p) for p in table_spec_paths(ABLATIONS)}
+    assert {n: [v.overrides for v in s.corpora] for n, s in shipped.items() if s.corpora} == {
+        "table1_vae_reconstruction": [("motion=mocap",)],
+        "table2_sota": [("motion=mocap",)],
+        "table3_vae_augmentation": [("motion=mocap",)],
+        "table4_meva_ablation": [("motion=mocap",)],
+    }
+
+
+@pytest.mark.parametrize(
+    ("variant", "message"),
+    [
+        ("{id: real, overrides: []}", "corpus variant 'real': 'label' must be a non-empty"),
+        ("{id: Real, label: r, overrides: []}", "'id' must be a lower-case identifier"),
+        ("{id: real, label: r, overrides: [experiment=paper]}", "seed, stage and experiment"),
+    ],
+)
+def test_a_bad_corpus_variant_is_refused_naming_the_file(tmp_path: Path, variant, message):
+    text = GOOD.replace("seeds: [0]\n", f"seeds: [0]\ncorpora:\n  - {variant}\n")
+    with pytest.raises(SpecError, match=re.escape(message)):
+        load_table_spec(_write(tmp_path, text))
+    twice = GOOD.replace("seeds: [0]\n", "seeds: [0]\ncorpora:\n  - {id: r, label: a, "
+                         "overrides: []}\n  - {id: r, label: b, overrides: []}\n")  # fmt: skip
+    with pytest.raises(SpecError, match=r"t\.yaml: duplicate corpus variant id\(s\) \['r'\]"):
+        load_table_spec(_write(tmp_path, twice))

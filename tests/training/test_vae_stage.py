@@ -223,6 +223,19 @@ def test_w90_preset_is_quickstart_with_the_paper_window_and_a_curriculum() -> No
     assert module.lr_factor(2999) == pytest.approx(0.33 * (1 - 499 / 501))
 
 
+def test_mocap_preset_is_quickstart_on_the_real_motion_corpus() -> None:
+    """experiment=mocap changes the motion corpus and nothing else, so the report's real-motion
+    tables (``motion=mocap`` on a size preset) are this preset's runs."""
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        mocap = compose("config", overrides=["experiment=mocap"])
+        quick = compose("config", overrides=["experiment=quickstart", "motion=mocap"])
+        synthetic = compose("config", overrides=["experiment=quickstart"])
+    assert OmegaConf.to_container(mocap) == OmegaConf.to_container(quick)
+    assert mocap.motion.name == "mix" and set(mocap.motion.corpora) == {"bandai", "cmu"}
+    assert mocap.motion.corpora.cmu.corpus.split.test == [2, 7, 16]
+    assert mocap.vae == synthetic.vae and mocap.model == synthetic.model
+
+
 def test_cotraining_mixes_the_second_corpus_in_at_its_share(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -29,6 +29,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from meva.motion.corpus import corpus_label
 from meva.pipeline import StagePlan, plan_stages
 from meva.plain_config import plain
 
@@ -108,9 +109,9 @@ class RunPlan:
     def corpus(self) -> str:
         """The data a claim is judged on: the data groups' names, the same for a ``vae`` and an
         ``eval`` row of one report (``motion=synthetic, video=synthetic, body=builtin``)."""
-        fields = (("motion", "name"), ("video", "name"), ("body", "source"))
-        return ", ".join(f"{g}={OmegaConf.select(self.cfg, f'{g}.{k}', default='?')}"
-                         for g, k in fields)  # fmt: skip
+        fields = (("video", "name"), ("body", "source"))
+        names = [f"{g}={OmegaConf.select(self.cfg, f'{g}.{k}', default='?')}" for g, k in fields]
+        return ", ".join([f"motion={corpus_label(self.cfg.motion)}", *names])
 
     def data_summary(self) -> str:
         """Which data the run used: the data groups' names and any file fingerprints."""

@@ -29,6 +29,7 @@ from meva.report.specs import (
     FigureSpec,
     SpecError,
     TableSpec,
+    corpus_variants,
     load_figure_specs,
     load_table_spec,
     table_spec_paths,
@@ -110,13 +111,22 @@ def _select(names: Sequence[str], wanted: tuple[str, ...] | None, what: str) -> 
 
 
 def _read_specs(paths: Sequence[Path]) -> dict[str, TableSpec | str]:
-    """Every table spec by name, or the reason it cannot be read."""
+    """Every table spec by name, or the reason it cannot be read; each spec's corpus variants
+    (``corpora``) follow it under their own names."""
     specs: dict[str, TableSpec | str] = {}
     for path in paths:
         try:
-            specs[path.stem] = load_table_spec(path)
+            spec = load_table_spec(path)
         except SpecError as error:
             specs[path.stem] = str(error)
+            continue
+        specs[path.stem] = spec
+        for variant in corpus_variants(spec):
+            if variant.name in {p.stem for p in paths}:
+                specs[path.stem] = (f"{path.name}: corpus variant '{variant.variant}' is named "
+                                    f"{variant.name!r}, as another spec file is")  # fmt: skip
+                break
+            specs[variant.name] = variant
     return specs
 
 
@@ -147,8 +157,10 @@ def _load_tables(
     settings: ReportSettings, specs_dir: Path, specs: dict[str, TableSpec | str],
     claims: Sequence[Claim],
 ) -> tuple[list[TableSpec], list[str]]:  # fmt: skip
-    """The chosen tables' specs (those ``tables=`` names and those the claims read)."""
+    """The chosen tables' specs (those ``tables=`` names, with their corpus variants, and
+    those the claims read)."""
     chosen = _select(list(specs), settings.tables, "tables")
+    chosen |= {n for n, s in specs.items() if isinstance(s, TableSpec) and s.base in chosen}
     chosen |= {t for claim in claims for t in claim.tables}
     loaded, errors = [], []
     for name, spec in specs.items():
@@ -241,6 +253,28 @@ def _corpus(planned: Sequence[RunPlan | RowIssue]) -> str:
     return "; ".join(labels) or "no row planned"
 
 
+def _judge(
+    claims: Sequence[Claim], tables: Sequence[Table], planned: dict
+) -> tuple[ClaimVerdict, ...]:
+    """Every claim on the experiment's own data, then on each corpus variant that has all of the
+    claim's tables (each table replaced by its variant ``<table>_<id>``)."""
+    by_name = {t.spec.name: t for t in tables}
+    base = {n: t for n, t in by_name.items() if t.spec.variant is None}
+    variants = dict.fromkeys(t.spec.variant for t in tables if t.spec.variant)
+    verdicts: list[ClaimVerdict] = []
+    for claim in claims:
+        plans = [p for n in claim.tables for ps in planned.get(n, {}).values() for p in ps]
+        verdicts += judge_claims([claim], base, _corpus(plans))
+        for variant in variants:
+            names = {n: f"{n}_{variant}" for n in claim.tables}
+            if not all(name in by_name for name in names.values()):
+                continue  # this corpus lacks a variant of one of the claim's tables
+            plans = [p for v in names.values() for ps in planned[v].values() for p in ps]
+            built = {n: by_name[v] for n, v in names.items()}
+            verdicts += judge_claims([claim], built, f"{variant}: {_corpus(plans)}")
+    return tuple(verdicts)
+
+
 def _table_facts(spec: TableSpec, runs: Runs) -> dict[str, dict[str, str]]:
     facts: dict[str, dict[str, str]] = {}
     for row_id, entries in runs.items():
@@ -287,8 +321,7 @@ def generate(settings: ReportSettings) -> ReportSummary:
             log.warning("%s: %s", spec.name, problem)
     verdicts: tuple[ClaimVerdict, ...] = ()
     if claims:
-        corpus = _corpus([p for rows in planned.values() for ps in rows.values() for p in ps])
-        verdicts = judge_claims(claims, {t.spec.name: t for t in tables}, corpus)
+        verdicts = _judge(claims, tables, planned)
         context = TableContext(settings.experiment, settings.overrides, runs_dir, commit,
                                settings.command)  # fmt: skip
         written += write_claims(verdicts, context, out_dir)

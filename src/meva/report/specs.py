@@ -15,7 +15,11 @@ A table spec (one file per table, the file's stem is the table's name) names:
   reference row, no paper values), ``reported_only: true`` (a cited method: paper values only);
 - ``config_columns``: optional mapping column header → dotted config path shown per row;
 - ``note_metrics``: optional metrics (as ``metrics``) the paper does not report, printed per row
-  and dataset in the page's "Notes" section instead of as columns (e.g. the within-window motion).
+  and dataset in the page's "Notes" section instead of as columns (e.g. the within-window motion);
+- ``corpora``: optional variants of the whole table on other data: ``id``, ``label`` (what the
+  variant's title says, e.g. the corpus), ``overrides`` (put before every row's own). The spec's
+  own table runs on the experiment's data; each variant is a table of its own named
+  ``<table>_<id>`` (:func:`corpus_variants`), with the same rows, datasets and paper values.
 
 ``ablations/claims.yaml`` holds the paper's claims (:mod:`meva.report.claims`).
 ``ablations/figures.yaml`` holds ``figures``: ``id``, ``kind``, ``title``, ``caption``, ``test_set``
@@ -32,7 +36,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +53,8 @@ __all__ = [
     "SpecError",
     "SpecProblem",
     "TableSpec",
+    "VariantSpec",
+    "corpus_variants",
     "load_figure_specs",
     "load_table_spec",
     "read_spec_file",
@@ -60,7 +66,7 @@ CLAIMS_FILE = "claims.yaml"  # read by meva.report.claims
 STAGES = ("vae", "eval")
 ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9_]*")
 _TABLE_KEYS = {"title", "caption", "stage", "seeds", "metrics", "datasets", "rows",
-               "config_columns", "note_metrics"}  # fmt: skip
+               "config_columns", "note_metrics", "corpora"}  # fmt: skip
 _ROW_KEYS = {"id", "label", "overrides", "paper", "method", "in_paper", "reported_only", "note"}
 _FIGURE_KEYS = {"id", "kind", "title", "caption", "test_set", "seed", "rows", "joint"}
 
@@ -125,6 +131,15 @@ class RowSpec:
 
 
 @dataclass(frozen=True)
+class VariantSpec:
+    """A table's variant on other data: the overrides put before each row's, and its label."""
+
+    id: str
+    label: str
+    overrides: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class TableSpec:
     """A parsed table spec; ``problems`` lists what is wrong but did not stop it loading."""
 
@@ -140,6 +155,30 @@ class TableSpec:
     config_columns: Mapping[str, str] = field(default_factory=dict)
     problems: tuple[SpecProblem, ...] = ()
     note_metrics: tuple[MetricSpec, ...] = ()
+    corpora: tuple[VariantSpec, ...] = ()
+    # Set on a variant built by corpus_variants: the spec it comes from, and its variant id.
+    base: str | None = None
+    variant: str | None = None
+
+
+def corpus_variants(spec: TableSpec) -> list[TableSpec]:
+    """The tables of ``spec``'s ``corpora``: each named ``<table>_<id>``, titled with the
+    variant's label, every row's overrides preceded by the variant's (paper values unchanged)."""
+    return [
+        replace(
+            spec,
+            name=f"{spec.name}_{v.id}",
+            title=f"{spec.title} ({v.label})",
+            rows=tuple(
+                replace(r, overrides=(*v.overrides, *r.overrides)) if not r.reported_only else r
+                for r in spec.rows
+            ),
+            corpora=(),
+            base=spec.name,
+            variant=v.id,
+        )
+        for v in spec.corpora
+    ]
 
 
 @dataclass(frozen=True)
@@ -377,6 +416,20 @@ def _config_columns(value: Any, check: _Checker) -> dict[str, str]:
     return dict(value)
 
 
+def _variants(value: Any, check: _Checker) -> tuple[VariantSpec, ...]:
+    if value is None:
+        return ()
+    variants = []
+    for item in check.mappings({"corpora": value}, "corpora"):
+        variant_id = check.ident(item, "id", "corpora")
+        where = f"corpus variant '{variant_id}'"
+        check.unknown_keys(item, {"id", "label", "overrides"}, where)
+        variants.append(VariantSpec(variant_id, check.text(item, "label", where),
+                                    _overrides(item, check, where)))  # fmt: skip
+    _unique([v.id for v in variants], "corpus variant", check)
+    return tuple(variants)
+
+
 def load_table_spec(path: Path) -> TableSpec:
     """Parse and check one table spec; fatal mistakes raise :class:`SpecError` naming the file."""
     path = Path(path)
@@ -400,6 +453,7 @@ def load_table_spec(path: Path) -> TableSpec:
     _unique([d.paper for d in table["datasets"]], "dataset paper name", check)
     rows = tuple(_row(r, table, check) for r in check.mappings(document, "rows"))
     _unique([r.id for r in rows], "row", check)
+    corpora = _variants(document.get("corpora"), check)
     return TableSpec(
         name=path.stem,
         path=path,
@@ -413,6 +467,7 @@ def load_table_spec(path: Path) -> TableSpec:
         config_columns=_config_columns(document.get("config_columns"), check),
         problems=tuple(check.problems),
         note_metrics=notes,
+        corpora=corpora,
     )
 
 

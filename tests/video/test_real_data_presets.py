@@ -213,3 +213,34 @@ def test_video_threedpw_names_a_missing_feature_file(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"features/test/downtown_walking_00_0\.npy: no "
                        r"features for 3DPW person.*\(T, D\) float32"):  # fmt: skip
         video_split(cfg, "test")
+
+
+DATA = CONF.parent / ".." / "shared" / "data"
+
+
+@pytest.mark.skipif(
+    not (DATA / "bandai_namco" / "dataset-1" / "data").is_dir()
+    or not (DATA / "cmu_mocap" / "train").is_dir(),
+    reason="../shared/data/bandai_namco or cmu_mocap is absent (real mocap clips)",
+)
+def test_experiment_mocap_films_training_clips_for_train_and_unseen_cmu_performers_for_test(
+    tmp_path,
+):
+    """experiment=mocap (issue #14, point 6): the simulated benchmark's training videos film the
+    training corpus (here a handful of Bandai clips + the CMU training subjects), its val / test
+    videos only the held-out CMU performers of each split."""
+    from meva.video.synthetic import synthetic_video
+
+    cfg = _cfg("experiment=mocap", f"paths.data_dir={DATA}", f"paths.cache_dir={tmp_path}",
+               "motion.corpora.bandai.corpus.pattern=dataset-1/data/dataset-1_bow_*.bvh",
+               "video.splits.train.wild3d.sequences=30", "video.splits.train.studio3d.sequences=2",
+               "video.splits.train.wild2d.sequences=2", "video.splits.val.wild.sequences=7",
+               "video.splits.val.studio.sequences=1", "video.splits.test.wild.sequences=7",
+               "video.splits.test.studio.sequences=1")  # fmt: skip
+    video = synthetic_video(cfg)
+    subjects = {s: {seq.subject for part in video.split(s).values() for seq in part.sequences}
+                for s in ("train", "val", "test")}  # fmt: skip
+    cmu_train = {"3", "5", "6", "9", "10", "60", "61"}
+    assert subjects["val"] == {"8", "12", "13"} and subjects["test"] == {"2", "7", "16"}
+    assert subjects["train"] & cmu_train and subjects["train"] - cmu_train  # both corpora
+    assert not subjects["train"] & (subjects["val"] | subjects["test"])

@@ -13,6 +13,7 @@ import statistics
 from pathlib import Path
 
 import pytest
+import yaml
 from report_fixtures import ABLATIONS, ROOT, eval_metrics, make_done, plan_of
 
 from meva.report import ReportSettings, generate
@@ -253,8 +254,10 @@ def _claims_yaml() -> str:
 def _specs_dir(tmp_path: Path) -> Path:
     specs = tmp_path / "ablations"
     specs.mkdir(exist_ok=True)
-    for name in (T4, S3):
-        (specs / f"{name}.yaml").write_text((ABLATIONS / f"{name}.yaml").read_text())
+    for name in (T4, S3):  # without their real-motion variants (no data under tmp_path)
+        spec = yaml.safe_load((ABLATIONS / f"{name}.yaml").read_text())
+        spec.pop("corpora", None)
+        (specs / f"{name}.yaml").write_text(yaml.safe_dump(spec, allow_unicode=True))
     (specs / "claims.yaml").write_text(_claims_yaml())
     return specs
 
@@ -407,11 +410,10 @@ def test_a_corpus_variant_is_its_own_table_and_its_claims_are_judged_beside(
 
     def settings(**options) -> ReportSettings:
         chosen = _settings(tmp_path, **options)
-        spec = chosen.specs_dir / f"{T4}.yaml"
-        spec.write_text(spec.read_text().replace(
-            "seeds: [0, 1, 2]\n",
-            f"seeds: [0, 1, 2]\ncorpora:\n  - {{id: refilmed, label: filmed again, "
-            f"overrides: [{variant}]}}\n", 1))  # fmt: skip
+        path = chosen.specs_dir / f"{T4}.yaml"
+        spec = yaml.safe_load(path.read_text())
+        spec["corpora"] = [{"id": "refilmed", "label": "filmed again", "overrides": [variant]}]
+        path.write_text(yaml.safe_dump(spec, allow_unicode=True))
         return chosen
 
     summary = generate(settings(seeds=(0, 1, 2)))
@@ -434,3 +436,11 @@ def test_a_corpus_variant_is_its_own_table_and_its_claims_are_judged_beside(
     assert [t.spec.name for t in only.tables] == [T4, f"{T4}_refilmed"]
     alone = generate(settings(tables=(f"{T4}_refilmed",), figures=()))
     assert [t.spec.name for t in alone.tables] == [f"{T4}_refilmed"]
+    # A variant whose data is absent (real mocap, no ../shared/data under tmp_path): its claims
+    # are "not run" on that corpus, the base verdicts stand, and the report is still ok.
+    variant = "motion=mocap"
+    absent = generate(settings(seeds=(0, 1, 2), claims=("must_hold",)))
+    assert absent.ok and [(v.corpus.split(":")[0], v.verdict) for v in absent.claims] == [
+        ("motion=synthetic, video=synthetic, body=builtin", "holds"),
+        ("refilmed", "not run"),
+    ]

@@ -271,9 +271,11 @@ def test_regenerating_from_the_same_store_gives_the_same_files(composer, tmp_pat
     settings = _settings(tmp_path, tables=None, figures=None, specs_dir=specs)
     first = generate(settings)
     texts = {p: p.read_text() for p in first.written}
-    assert sorted(p.name for p in first.written) == ["README.md", "table2_sota.csv",
-                                                     "table2_sota.md", f"{TABLE4}.csv",
-                                                     f"{TABLE4}.md"]  # fmt: skip
+    assert sorted(p.name for p in first.written) == [
+        "README.md", "table2_sota.csv", "table2_sota.md", "table2_sota_mocap.csv",
+        "table2_sota_mocap.md", f"{TABLE4}.csv", f"{TABLE4}.md", f"{TABLE4}_mocap.csv",
+        f"{TABLE4}_mocap.md"]  # fmt: skip
+    assert first.ok  # the real-motion variants: no data under tmp_path, which is no problem
     generate(settings)
     assert all(p.read_text() == text for p, text in texts.items())
     index = texts[tmp_path / "reports" / "README.md"]
@@ -281,6 +283,17 @@ def test_regenerating_from_the_same_store_gives_the_same_files(composer, tmp_pat
            "[csv](table4_meva_ablation.csv) | 4/4 rows done |" in index  # fmt: skip
     # Table 2: MEVA done; VIBE and the two keypoint rows (VIBE, MEVA) not run.
     assert "| 1/4 rows done (not run) |" in index
+    # The real-motion variant of Table 4, without ../shared/data under tmp_path: every row says
+    # "no data" with the missing folder, and the report is still ok (no spec problem).
+    assert (f"[{TABLE4}_mocap.md]({TABLE4}_mocap.md) · [csv]({TABLE4}_mocap.csv) | 0/4 rows "
+            "done (no data) |") in index  # fmt: skip
+    page = texts[tmp_path / "reports" / f"{TABLE4}_mocap.md"]
+    assert page.startswith("# Table 4 — ablation of MEVA (real mocap: videos of Bandai-Namco")
+    assert "| MEVA | no data | 86.9 / 54.7 / 11.6 | 0/1 | no data |" in page
+    assert "- Data: not on this machine (FileNotFoundError: motion.root=" in page
+    assert "| meva | 0 | no data | | | `motion=mocap` | table4_meva_ablation.yaml, row 'meva': " \
+           "its data is absent: FileNotFoundError: motion.root=" in page  # fmt: skip
+    assert "## Problems" not in page
     # A calibration card beside the tables is linked from the index.
     (tmp_path / "reports" / "benchmark_calibration.md").write_text("# Benchmark calibration card")
     generate(settings)

@@ -33,7 +33,7 @@ from meva.motion.corpus import corpus_label
 from meva.pipeline import StagePlan, plan_stages
 from meva.plain_config import plain
 
-__all__ = ["RowComposer", "RowIssue", "RunPlan", "run_command", "stage_target"]
+__all__ = ["ABSENT", "RowComposer", "RowIssue", "RunPlan", "run_command", "stage_target"]
 
 log = logging.getLogger(__name__)
 
@@ -115,8 +115,9 @@ class RunPlan:
 
     def data_summary(self) -> str:
         """Which data the run used: the data groups' names and any file fingerprints."""
-        fields = (("motion", "name"), ("video", "name"), ("body", "source"))
+        fields = (("video", "name"), ("body", "source"))
         names = {g: OmegaConf.select(self.cfg, f"{g}.{k}", default="?") for g, k in fields}
+        names["motion"] = corpus_label(self.cfg.motion)
         groups = ("motion", "video", "body") if self.stage == "eval" else ("motion", "body")
         parts = [f"{g}={names[g]}" for g in groups]
         fingerprints = {k: v for p in self.stages for k, v in p.config.get("data", {}).items()}
@@ -124,13 +125,25 @@ class RunPlan:
         return ", ".join(parts)
 
 
+ABSENT = ": its data is absent: "  # a RowIssue's message for a data file or folder not found
+
+
 @dataclass(frozen=True)
 class RowIssue:
-    """A (row, seed) that cannot be planned: its config does not compose, or planning failed."""
+    """A (row, seed) that cannot be planned: its config does not compose, or planning failed.
+    ``no_data``: planning failed only because a data file or folder it reads is absent (a real
+    data variant on a machine without ``../shared/data``): the row says so, and it is not a
+    problem of the spec."""
 
     row_id: str
     seed: int
     message: str
+    no_data: bool = False
+
+    @property
+    def state(self) -> str:
+        """The row's state in its table: ``no data`` or ``invalid``."""
+        return "no data" if self.no_data else "invalid"
 
 
 def _short(error: BaseException) -> str:
@@ -215,6 +228,8 @@ class RowComposer:
         try:
             stages = tuple(plan_stages(cfg))
             runs_dir = Path(str(cfg.paths.runs_dir))
+        except FileNotFoundError as error:
+            return RowIssue(row_id, seed, f"{where}{ABSENT}{_short(error)}", no_data=True)
         except (*_COMPOSE_ERRORS, OSError) as error:
             return RowIssue(row_id, seed, f"{where}: cannot plan its stages: {_short(error)}")
         if not runs_dir.is_absolute():

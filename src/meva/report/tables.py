@@ -4,7 +4,8 @@
 (one per seed; :mod:`meva.report.results`) or the reason the row could not be planned. Each cell
 (row × dataset × metric) is the mean ± sample std over the seeds whose artifact is done, with n;
 a row with none done shows its state (``not run``, ``failed``, ``running``, ``interrupted``,
-``broken``, ``invalid``) in every cell, with the reason under "Runs". The paper's value sits beside
+``broken``, ``invalid``, ``no data``: a file or folder it reads is absent, which is not a
+problem of the table) in every cell, with the reason under "Runs". The paper's value sits beside
 ours (``–`` where the paper reports none, ``missing in spec`` where the spec lacks it).
 
 Both writers are deterministic (no clock, rows and runs in spec order): regenerating from the
@@ -24,7 +25,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from meva.report.compose import RowIssue
+from meva.report.compose import ABSENT, RowIssue
 from meva.report.results import MissingMetricError, RunResult, metric_value
 from meva.report.specs import DatasetSpec, MetricSpec, RowSpec, TableSpec
 
@@ -119,7 +120,7 @@ def _row_state(row: RowSpec, results: Sequence[RunResult], issues: Sequence[RowI
     if row.reported_only:
         return "reported"
     if issues:
-        return "invalid"
+        return "invalid" if any(not i.no_data for i in issues) else "no data"
     done = sum(r.done for r in results)
     if done == len(results):
         return "done"
@@ -139,7 +140,7 @@ def _cell(
     sources = {dataset.source(r.plan.data_name) for r in results}
     source = next(iter(sources)) if len(sources) == 1 else None
     if not results or (source is None and len(sources) == 1):
-        note = "invalid" if state == "invalid" else "no counterpart"
+        note = state if state in ("invalid", "no data") else "no counterpart"
         return Cell((), (), (), paper, paper_note, source, empty=note)
     values, keys, seeds = [], [], []
     for result in results:
@@ -182,7 +183,7 @@ def build_table(
         entries = runs.get(row.id, ())
         results = tuple(e for e in entries if isinstance(e, RunResult))
         issues = tuple(e for e in entries if isinstance(e, RowIssue))
-        problems += sorted({i.message for i in issues})
+        problems += sorted({i.message for i in issues if not i.no_data})
         state = _row_state(row, results, issues)
         cells = {
             (d.id, m.id): _cell(spec, row, d, m, results, state, problems)
@@ -238,7 +239,10 @@ def _group(texts: list[str]) -> str:
 def _sources(table: Table, dataset: DatasetSpec) -> str:
     found = sorted({c.source for r in table.rows if not r.spec.reported_only
                     for (d, _), c in r.cells.items() if d == dataset.id and c.source})  # fmt: skip
-    return ", ".join(found) if found else "no counterpart"
+    if found:
+        return ", ".join(found)
+    planned = any(r.results for r in table.rows)
+    return "no counterpart" if planned or dataset.ours is None else "no row planned"
 
 
 def _header(table: Table) -> list[str]:
@@ -334,7 +338,7 @@ def _runs_lines(table: Table, context: TableContext) -> list[str]:
     for row in table.rows:
         overrides = escape_cell(" ".join(f"`{o}`" for o in row.spec.overrides)) or "none"
         for issue in row.issues:
-            lines.append(f"| {row.spec.id} | {issue.seed} | invalid | | | {overrides} | "
+            lines.append(f"| {row.spec.id} | {issue.seed} | {issue.state} | | | {overrides} | "
                          f"{escape_cell(issue.message)} |")  # fmt: skip
         for r in row.results:
             keys = ", ".join(f"{stage} `{key}`" for stage, key in r.plan.keys.items())
@@ -345,6 +349,10 @@ def _runs_lines(table: Table, context: TableContext) -> list[str]:
 
 def _setup_lines(table: Table, context: TableContext) -> list[str]:
     data = sorted({r.plan.data_summary() for row in table.rows for r in row.results})
+    absent = sorted({i.message.split(ABSENT, 1)[-1] for row in table.rows for i in row.issues
+                     if i.no_data})  # fmt: skip
+    if absent:
+        data.append(f"not on this machine ({'; '.join(absent)})")
     metrics = ", ".join(f"{m.label} ({m.unit})" for m in table.spec.metrics)
     notes = [f"{d.paper}: {d.note}" for d in table.spec.datasets if d.note]
     overrides = " ".join(context.overrides) or "none"

@@ -80,7 +80,11 @@ def test_report_runs_two_rows_at_two_seeds_and_judges_their_claims(tmp_path: Pat
                " +ablation=no_pretrained_vae,vae_encoder_code seed=0,1")  # fmt: skip
     assert command in md.splitlines()  # the exact command of the rows not run, one sweep
 
-    claims = {(c["claim"], c["part"]): c for c in _csv(out / "claims.csv")}
+    judged = _csv(out / "claims.csv")
+    # Table 4's real-motion variant has no data under tmp_path: its claims are not run.
+    real = [c for c in judged if c["corpus"].startswith("mocap: ")]
+    assert real and {c["claim_verdict"] for c in real} == {"not run"}
+    claims = {(c["claim"], c["part"]): c for c in judged if c not in real}
     assert sorted({claim for claim, _ in claims}) == ["mrr_helps", "pretrained_vae_helps"]
     verdicts = []
     for part, metric in enumerate(METRICS, 1):

@@ -444,3 +444,19 @@ def test_a_corpus_variant_is_its_own_table_and_its_claims_are_judged_beside(
         ("motion=synthetic, video=synthetic, body=builtin", "holds"),
         ("refilmed", "not run"),
     ]
+
+
+def test_a_corpus_variant_named_like_another_spec_file_is_refused(tmp_path) -> None:
+    specs = tmp_path / "ablations"
+    specs.mkdir()
+    spec = yaml.safe_load((ABLATIONS / f"{T4}.yaml").read_text())
+    spec.pop("corpora", None)
+    (specs / "t_x.yaml").write_text(yaml.safe_dump(spec, allow_unicode=True))
+    spec["corpora"] = [{"id": "x", "label": "other data", "overrides": ["video.seed=7"]}]
+    (specs / "t.yaml").write_text(yaml.safe_dump(spec, allow_unicode=True))
+    summary = generate(ReportSettings(root=ROOT, overrides=(f"paths.root_dir={tmp_path}",),
+                                      specs_dir=specs, out_dir=tmp_path / "reports",
+                                      figures=(), claims=()))  # fmt: skip
+    assert summary.spec_errors == (
+        "t.yaml: corpus variant 'x' is named 't_x', as another spec file is",)  # fmt: skip
+    assert [t.spec.name for t in summary.tables] == ["t_x"] and not summary.ok

@@ -114,6 +114,7 @@ def _read_specs(paths: Sequence[Path]) -> dict[str, TableSpec | str]:
     """Every table spec by name, or the reason it cannot be read; each spec's corpus variants
     (``corpora``) follow it under their own names."""
     specs: dict[str, TableSpec | str] = {}
+    files = {p.stem for p in paths}
     for path in paths:
         try:
             spec = load_table_spec(path)
@@ -122,7 +123,7 @@ def _read_specs(paths: Sequence[Path]) -> dict[str, TableSpec | str]:
             continue
         specs[path.stem] = spec
         for variant in corpus_variants(spec):
-            if variant.name in {p.stem for p in paths}:
+            if variant.name in files:
                 specs[path.stem] = (f"{path.name}: corpus variant '{variant.variant}' is named "
                                     f"{variant.name!r}, as another spec file is")  # fmt: skip
                 break
@@ -259,12 +260,11 @@ def _judge(
     """Every claim on the experiment's own data, then on each corpus variant that has all of the
     claim's tables (each table replaced by its variant ``<table>_<id>``)."""
     by_name = {t.spec.name: t for t in tables}
-    base = {n: t for n, t in by_name.items() if t.spec.variant is None}
     variants = dict.fromkeys(t.spec.variant for t in tables if t.spec.variant)
     verdicts: list[ClaimVerdict] = []
     for claim in claims:
         plans = [p for n in claim.tables for ps in planned.get(n, {}).values() for p in ps]
-        verdicts += judge_claims([claim], base, _corpus(plans))
+        verdicts += judge_claims([claim], by_name, _corpus(plans))
         for variant in variants:
             names = {n: f"{n}_{variant}" for n in claim.tables}
             if not all(name in by_name for name in names.values()):

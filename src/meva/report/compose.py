@@ -33,7 +33,7 @@ from meva.motion.corpus import corpus_label
 from meva.pipeline import StagePlan, plan_stages
 from meva.plain_config import plain
 
-__all__ = ["ABSENT", "RowComposer", "RowIssue", "RunPlan", "run_command", "stage_target"]
+__all__ = ["RowComposer", "RowIssue", "RunPlan", "run_command", "stage_target"]
 
 log = logging.getLogger(__name__)
 
@@ -125,20 +125,22 @@ class RunPlan:
         return ", ".join(parts)
 
 
-ABSENT = ": its data is absent: "  # a RowIssue's message for a data file or folder not found
-
-
 @dataclass(frozen=True)
 class RowIssue:
     """A (row, seed) that cannot be planned: its config does not compose, or planning failed.
-    ``no_data``: planning failed only because a data file or folder it reads is absent (a real
+    ``absent``: the missing data file or folder, when that alone stopped the planning (a real
     data variant on a machine without ``../shared/data``): the row says so, and it is not a
     problem of the spec."""
 
     row_id: str
     seed: int
     message: str
-    no_data: bool = False
+    absent: str = ""
+
+    @property
+    def no_data(self) -> bool:
+        """Planning failed only because data the row reads is absent."""
+        return bool(self.absent)
 
     @property
     def state(self) -> str:
@@ -229,7 +231,8 @@ class RowComposer:
             stages = tuple(plan_stages(cfg))
             runs_dir = Path(str(cfg.paths.runs_dir))
         except FileNotFoundError as error:
-            return RowIssue(row_id, seed, f"{where}{ABSENT}{_short(error)}", no_data=True)
+            absent = _short(error)
+            return RowIssue(row_id, seed, f"{where}: its data is absent: {absent}", absent=absent)
         except (*_COMPOSE_ERRORS, OSError) as error:
             return RowIssue(row_id, seed, f"{where}: cannot plan its stages: {_short(error)}")
         if not runs_dir.is_absolute():

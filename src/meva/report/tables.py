@@ -25,7 +25,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from meva.report.compose import ABSENT, RowIssue
+from meva.report.compose import RowIssue
 from meva.report.results import MissingMetricError, RunResult, metric_value
 from meva.report.specs import DatasetSpec, MetricSpec, RowSpec, TableSpec
 
@@ -120,7 +120,7 @@ def _row_state(row: RowSpec, results: Sequence[RunResult], issues: Sequence[RowI
     if row.reported_only:
         return "reported"
     if issues:
-        return "invalid" if any(not i.no_data for i in issues) else "no data"
+        return "no data" if all(i.no_data for i in issues) else "invalid"
     done = sum(r.done for r in results)
     if done == len(results):
         return "done"
@@ -349,8 +349,7 @@ def _runs_lines(table: Table, context: TableContext) -> list[str]:
 
 def _setup_lines(table: Table, context: TableContext) -> list[str]:
     data = sorted({r.plan.data_summary() for row in table.rows for r in row.results})
-    absent = sorted({i.message.split(ABSENT, 1)[-1] for row in table.rows for i in row.issues
-                     if i.no_data})  # fmt: skip
+    absent = sorted({i.absent for row in table.rows for i in row.issues if i.no_data})
     if absent:
         data.append(f"not on this machine ({'; '.join(absent)})")
     metrics = ", ".join(f"{m.label} ({m.unit})" for m in table.spec.metrics)

@@ -45,3 +45,18 @@ figures:
       - id: meva_vae_encoder_code
         label: MEVA, code from the VAE encoder
         overrides: ["+ablation=vae_encoder_code"]
+  - id: fig4_coarse_fine_code_projection
+    kind: coarse_vs_fine
+    title: Fig. 4 (not in the paper) — coarse and refined motion, code projected onto the decoder
+    caption: >-
+      As Fig. 4, for MEVA whose motion code starts as the frozen VAE encoder's μ of per-frame
+      coarse poses and is then refined until the decoded window's joints fit those poses'
+      (+ablation=code_projection, issue #20): the coarse VME motion follows the trajectory inside
+      each window.
+    test_set: {synthetic: wild, vibe_db: 3dpw}
+    seed: 0
+    joint: rwrist
+    rows:
+      - id: meva_code_projection
+        label: MEVA, code projected onto the decoder
+        overrides: ["+ablation=code_projection"]

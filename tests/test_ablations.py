@@ -41,6 +41,12 @@ EXPECTED: dict[str, set[str]] = {
     "vme_motion": {"model.loss.w_vme_motion"},
     "vae_encoder_code": {"model.motion_code", "model.loss.w_coarse"},
     "vae_encoder_tuned": {"model.motion_code", "model.loss.w_coarse"},
+    "code_projection": {
+        "model.motion_code",
+        "model.loss.w_coarse",
+        "model.code_projection.steps",
+        "model.code_projection.lr",
+    },
     "latent_init": {"model.latent_init"},
 }
 

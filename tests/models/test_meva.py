@@ -239,6 +239,74 @@ def test_vae_encoder_tuned_trains_the_encoder_and_never_the_decoder(body) -> Non
              regressor=paper.regressor, body=body, seqlen=W, tune_encoder=True)  # fmt: skip
 
 
+def _fit_error(model: MEVA, z: torch.Tensor, target: torch.Tensor) -> float:
+    with torch.no_grad():
+        return float((model._centred_joints(model.decode_motion(z, W)) - target).square().mean())
+
+
+def test_code_projection_fits_the_decoded_joints_to_the_poses_and_passes_the_gradient(
+    body,
+) -> None:
+    model = _meva(body, motion_code="vae_encoder", code_projection={"steps": 60, "lr": 0.05})
+    model.train()
+    # A target the decoder can make exactly: the decoding of a known code. From a code off by
+    # noise of the latent's size, the projection must close most of the gap in joint space.
+    torch.manual_seed(3)
+    z_true = torch.randn(3, 5)
+    poses = model.decode_motion(z_true, W).detach()
+    target = model._centred_joints(poses)
+    start = (z_true + torch.randn(3, 5)).requires_grad_(True)
+    refined = model.project_code(start, poses)
+    before, after = _fit_error(model, start.detach(), target), _fit_error(model, refined, target)
+    assert before > 0 and after < 0.2 * before
+    # Straight-through: the gradient reaches the starting code unchanged; no parameter (the VAE's,
+    # the regressors') gets one from the inner steps.
+    weights = torch.randn(3, 5)
+    (refined * weights).sum().backward()
+    assert torch.allclose(start.grad, weights)
+    assert all(p.grad is None for p in model.parameters())
+    # The same refinement under no-grad and inference mode (validation runs in the latter).
+    with torch.no_grad():
+        no_grad = model.project_code(start.detach(), poses)
+    with torch.inference_mode():
+        inference = model.project_code(start.detach(), poses)
+    assert torch.allclose(no_grad, refined.detach(), atol=1e-5)
+    assert torch.allclose(inference, refined.detach(), atol=1e-5)
+
+
+def test_code_projection_runs_in_forward_and_is_off_with_zero_steps(body) -> None:
+    plain = _meva(body, motion_code="vae_encoder").eval()
+    projected = _meva(body, motion_code="vae_encoder", code_projection={"steps": 5, "lr": 0.1})
+    projected.eval()
+    x = _features()
+    with torch.no_grad():
+        out, out_p = plain(x), projected(x)
+    # Same weights (same seed): the coarse poses agree, the codes and the VME do not.
+    assert torch.allclose(out["coarse_pose_6d"], out_p["coarse_pose_6d"])
+    assert not torch.allclose(out["motion_z"], out_p["motion_z"], atol=1e-4)
+    coarse = orthonormal_6d(out["coarse_pose_6d"])
+    expected = projected.project_code(out["motion_z"], coarse)
+    assert torch.allclose(out_p["motion_z"], expected, atol=1e-5)
+    assert torch.allclose(out_p["vme_pose_6d"], projected.decode_motion(expected, W), atol=1e-5)
+    # The projection fits the coarse poses' joints better than the encoder's μ it starts from.
+    target = projected._centred_joints(coarse)
+    assert _fit_error(projected, out_p["motion_z"], target) < _fit_error(
+        projected, out["motion_z"], target
+    )
+    assert torch.equal(plain.project_code(out["motion_z"], coarse), out["motion_z"])
+
+
+def test_code_projection_refuses_e_motion_and_bad_settings(body) -> None:
+    with pytest.raises(ValueError, match="only a MEVA whose code is the VAE encoder"):
+        _meva(body, code_projection={"steps": 5, "lr": 0.1})
+    with pytest.raises(ValueError, match="steps: expected an int"):
+        _meva(body, motion_code="vae_encoder", code_projection={"steps": -1, "lr": 0.1})
+    with pytest.raises(ValueError, match="lr: expected > 0"):
+        _meva(body, motion_code="vae_encoder", code_projection={"steps": 2, "lr": 0.0})
+    with pytest.raises(TypeError, match="unexpected key"):
+        _meva(body, motion_code="vae_encoder", code_projection={"steps": 2, "rate": 0.1})
+
+
 def test_vae_encoder_code_refuses_a_fresh_vae_and_latent_init(body) -> None:
     with pytest.raises(ValueError, match="pretrained_vae=True"):
         _meva(body, motion_code="vae_encoder", pretrained_vae=False)

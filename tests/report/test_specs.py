@@ -66,7 +66,8 @@ def test_every_shipped_spec_loads_without_problems() -> None:
     kinds = [(f.id, f.kind) for f in figures]
     assert kinds == [("supp_fig1_accel_seams", "accel_over_time"),
                      ("fig4_coarse_fine", "coarse_vs_fine"),
-                     ("fig4_coarse_fine_vae_encoder", "coarse_vs_fine")]  # fmt: skip
+                     ("fig4_coarse_fine_vae_encoder", "coarse_vs_fine"),
+                     ("fig4_coarse_fine_code_projection", "coarse_vs_fine")]  # fmt: skip
 
 
 def _appendix_b() -> dict[str, dict[str, dict[str, list[float | None]]]]:

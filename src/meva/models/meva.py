@@ -13,7 +13,11 @@ Per window of T ≤ W frames of features (N, T, D):
    of that window of poses (orthonormalised 6D) is the code — the temporal compression is done by
    the encoder trained on the motion corpus, not learnt again from the video's few windows.
    ``"vae_encoder_tuned"`` starts from that encoder and trains it on with the rest (its μ head and
-   GRU; the decoder stays frozen).
+   GRU; the decoder stays frozen). With ``projection_steps`` > 0 (not in the paper, issue #20;
+   ``+ablation=code_projection``) that μ is only the start: :meth:`MEVA.project_code` refines it
+   by gradient steps until the decoded window's joints fit the coarse poses' joints — the coarse
+   motion projected onto the decoder's manifold, the analysis-by-synthesis counterpart of the
+   encoder's one-shot guess.
 3. **VME**: the VAE decoder turns z into the coarse motion (N, T, 144) (6D, column layout), the
    first T of its autoregressive steps. VAErecV2 (``initial_frame="predicted"``) predicts its first
    frame from z with its own (frozen) MLP; for VAErec (``"given"``) a small **trainable** MLP
@@ -42,6 +46,7 @@ import torch
 from torch import nn
 
 from meva.geometry.body import BodyModel
+from meva.geometry.joints import COMMON14_PELVIS
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_rot6d
 from meva.models.projection import NUM_POSE_JOINTS, parameter_outputs
 from meva.models.regressor import IterativeRegressor, RegressorOutput
@@ -99,7 +104,9 @@ class MEVA(nn.Module):
     ``regressor`` (its ``refine_pose`` is ``use_mrr``), ``body``, ``pretrained_vae`` (freeze the
     VAE), ``init_mlp_hidden`` (VAErec's trainable first-frame MLP; unused for VAErecV2) and
     ``seqlen`` (the training window, ≤ the VAE's W), ``code_affine`` (a fixed per-dimension
-    shift and scale on E_motion's code, :meth:`set_code_affine`; off in the paper).
+    shift and scale on E_motion's code, :meth:`set_code_affine`; off in the paper),
+    ``projection_steps`` and ``projection_lr`` (:meth:`project_code`; 0 steps = off, the
+    ``vae_encoder`` codes only).
     """
 
     def __init__(
@@ -115,8 +122,24 @@ class MEVA(nn.Module):
         code_affine: bool = False,
         coarse_regressor: IterativeRegressor | None = None,
         tune_encoder: bool = False,
+        projection_steps: int = 0,
+        projection_lr: float = 0.1,
     ) -> None:
         super().__init__()
+        if (
+            isinstance(projection_steps, bool)
+            or not isinstance(projection_steps, int)
+            or (projection_steps < 0)
+        ):
+            raise ValueError(f"model.code_projection.steps: expected an int ≥ 0, got "
+                             f"{projection_steps!r}")  # fmt: skip
+        if projection_steps and coarse_regressor is None:
+            raise ValueError("model.code_projection: only a MEVA whose code is the VAE "
+                             "encoder's μ of coarse poses (model.motion_code=vae_encoder or "
+                             "vae_encoder_tuned) has poses to project; E_motion has "
+                             "none")  # fmt: skip
+        if not projection_lr > 0:
+            raise ValueError(f"model.code_projection.lr: expected > 0, got {projection_lr!r}")
         if (motion_encoder is None) == (coarse_regressor is None):
             raise ValueError("MEVA takes exactly one of motion_encoder (E_motion, the paper) and "
                              "coarse_regressor (motion_code=vae_encoder)")  # fmt: skip
@@ -159,6 +182,8 @@ class MEVA(nn.Module):
             raise ValueError("tune_encoder: only a MEVA whose code is the VAE encoder's "
                              "(motion_code=vae_encoder_tuned) trains that encoder")  # fmt: skip
         self.tune_encoder = bool(tune_encoder)
+        self.projection_steps = projection_steps
+        self.projection_lr = float(projection_lr)
         self.vae = vae
         self.regressor = regressor
         self.body = body
@@ -278,6 +303,37 @@ class MEVA(nn.Module):
         self.code_shift.copy_(shift)
         self.code_scale.copy_(scale)
 
+    def _centred_joints(self, pose_6d: torch.Tensor) -> torch.Tensor:
+        """(N, T, 144) 6D → common-14 joints (N, T, 14, 3) of the mean shape, minus the hips'
+        midpoint (the frame the 3D loss and the metrics use)."""
+        N, T, _ = pose_6d.shape
+        joints = self.body.common14(rot6d_to_rotmat(pose_6d.reshape(N, T, NUM_POSE_JOINTS, 6)),
+                                    self.mean_shape.expand(N, T, -1))  # fmt: skip
+        return joints - joints[..., list(COMMON14_PELVIS), :].mean(dim=-2, keepdim=True)
+
+    def project_code(self, z: torch.Tensor, pose_6d: torch.Tensor) -> torch.Tensor:
+        """Codes z (N, latent) refined so the decoder's motion fits ``pose_6d`` (N, T, 144):
+        ``projection_steps`` Adam steps (lr ``projection_lr``) from z on the mean squared
+        error between the decoded and the given poses' pelvis-centred common-14 joints (mean
+        shape). The steps differentiate with respect to the code only (never a parameter), in
+        training and under no-grad or inference mode alike. The result is straight-through: its
+        value is the refined code, its gradient reaches z unchanged (so the coarse regressor
+        still learns through the VME)."""
+        if self.projection_steps == 0:
+            return z
+        frames = pose_6d.shape[1]
+        with torch.inference_mode(False), torch.enable_grad():
+            target = self._centred_joints(pose_6d.detach().clone()).detach()
+            code = z.detach().clone().requires_grad_(True)
+            optimizer = torch.optim.Adam([code], lr=self.projection_lr)
+            for _ in range(self.projection_steps):
+                fitted = self._centred_joints(self.decode_motion(code, frames))
+                loss = (fitted - target).square().mean()
+                (code.grad,) = torch.autograd.grad(loss, code)
+                optimizer.step()
+            refined = code.detach()
+        return z + (refined - z.detach())
+
     def decode_motion(self, z: torch.Tensor, frames: int) -> torch.Tensor:
         """VME: z (N, latent) → the coarse motion (N, frames, 144), 6D."""
         first = self.init_mlp(z) if self.init_mlp is not None else None
@@ -292,6 +348,8 @@ class MEVA(nn.Module):
         step = self.ste(features) if self.ste is not None else features
         coarse = self.coarse_poses(step) if self.coarse_regressor is not None else None
         z = self.motion_code(step, coarse)
+        if coarse is not None and self.projection_steps:
+            z = self.project_code(z, orthonormal_6d(coarse.pose.reshape(N, T, _POSE_DIM)))
         vme = self.decode_motion(z, T)
         refined = self.regressor(
             step.reshape(N * T, -1), vme.reshape(N * T, _POSE_DIM), self.mean_shape, self.mean_cam
@@ -327,12 +385,19 @@ def build_meva(
     init_mlp_hidden: int = 256,
     code_affine: bool = False,
     motion_code: str = "e_motion",
+    code_projection: dict | None = None,
 ) -> MEVA:
     """MEVA from the ``model`` config's blocks: ``encoder`` (the STE's TemporalEncoder
     arguments), ``motion_encoder`` (E_motion's), ``regressor`` (the IterativeRegressor's, also
     the coarse regressor's with ``motion_code="vae_encoder"``, where E_motion is not built); the
-    sizes that follow from the data and the VAE (feature size, latent size) are filled in here.
+    sizes that follow from the data and the VAE (feature size, latent size) are filled in here;
+    ``code_projection`` (``{steps, lr}``, None = off) is :meth:`MEVA.project_code`'s.
     An unknown key in a block raises a TypeError naming it."""
+    projection = dict(code_projection or {})
+    unknown = sorted(set(projection) - {"steps", "lr"})
+    if unknown:
+        raise TypeError(f"model.code_projection: unexpected key(s) {unknown}; it takes "
+                        "['lr', 'steps']")  # fmt: skip
     if motion_code not in MOTION_CODES:
         raise ValueError(f"model.motion_code: expected one of {MOTION_CODES}, got {motion_code!r}")
     ste = (
@@ -353,4 +418,6 @@ def build_meva(
                 seqlen=seqlen, pretrained_vae=pretrained_vae,
                 init_mlp_hidden=init_mlp_hidden, code_affine=code_affine,
                 coarse_regressor=coarse,
-                tune_encoder=motion_code == "vae_encoder_tuned")  # fmt: skip
+                tune_encoder=motion_code == "vae_encoder_tuned",
+                projection_steps=projection.get("steps", 0),
+                projection_lr=projection.get("lr", 0.1))  # fmt: skip

@@ -323,8 +323,8 @@ def _coarse_for(model: MEVA | VIBE) -> bool:
 def training_recipe(model_cfg: Mapping[str, Any]) -> str:
     """Which training recipe a video model's resolved ``model`` config ran, in words: the
     paper's losses, or with each switch of issue #20 that is on (none is in the paper): the motion
-    code from the VAE encoder of coarse poses, the latent initialisation, latent matching and
-    the VME-motion loss."""
+    code from the VAE encoder of coarse poses (and its projection onto the decoder's motion), the
+    latent initialisation, latent matching and the VME-motion loss."""
     loss = model_cfg.get("loss", {})
     extras = []
     motion_code = model_cfg.get("motion_code", "e_motion")
@@ -332,6 +332,12 @@ def training_recipe(model_cfg: Mapping[str, Any]) -> str:
         tuned = " (tuned)" if motion_code == "vae_encoder_tuned" else ""
         extras.append(f"motion code = VAE encoder{tuned} of coarse poses, "
                       f"w_coarse={float(loss.get('w_coarse', 0.0)):g}")  # fmt: skip
+        projection = model_cfg.get("code_projection") or {}
+        if int(projection.get("steps", 0)) > 0:
+            extras.append(
+                f"code projected onto the decoder's motion "
+                f"({int(projection['steps'])} steps, lr {float(projection['lr']):g})"
+            )
     if model_cfg.get("latent_init", "none") != "none":
         extras.append(f"latent init {model_cfg['latent_init']}")
     if float(loss.get("w_latent", 0.0)) > 0:

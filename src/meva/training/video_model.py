@@ -92,7 +92,8 @@ def load_pretrained_vae(
 _SHARED_MODEL_KEYS = frozenset({"name", "seqlen", "encoder", "regressor", "loss", "training"})
 MODEL_KEYS: Mapping[str, frozenset[str]] = {
     "meva": _SHARED_MODEL_KEYS | {"use_ste", "use_mrr", "pretrained_vae", "motion_encoder",
-                                  "init_mlp_hidden", "latent_init", "motion_code"},
+                                  "init_mlp_hidden", "latent_init", "motion_code",
+                                  "code_projection"},
     "vibe": _SHARED_MODEL_KEYS | {"discriminator"},
 }  # fmt: skip
 # model.latent_init (absent = "none", the paper): "vae_mu" gives E_motion's code a fixed
@@ -101,7 +102,8 @@ MODEL_KEYS: Mapping[str, frozenset[str]] = {
 LATENT_INITS = ("none", "vae_mu")
 # model.motion_code (absent = "e_motion", the paper): "vae_encoder" reads the motion code as the
 # frozen VAE encoder's μ of per-frame coarse poses, "vae_encoder_tuned" the same with the encoder
-# trained on (meva.models.meva; issue #20).
+# trained on (meva.models.meva; issue #20). model.code_projection (absent = off): {steps, lr} of
+# MEVA.project_code, which refines that μ until the decoded joints fit the coarse poses' joints.
 TRAINING_KEYS = frozenset({
     "lr", "weight_decay", "batch_size", "iters_per_epoch", "epochs", "lr_patience", "lr_factor",
     "grad_clip_norm", "num_workers", "eval_chunk_size", "val_every_n_epochs", "disc_lr",
@@ -133,7 +135,8 @@ def check_model_config(model_cfg: Mapping[str, Any]) -> None:
         raise ValueError(
             f"model: unknown key(s) {sorted(unknown)}; expected {sorted(MODEL_KEYS[name])}"
         )
-    missing = MODEL_KEYS[name] - keys - {"discriminator", "latent_init", "motion_code"}  # optional
+    optional = {"discriminator", "latent_init", "motion_code", "code_projection"}
+    missing = MODEL_KEYS[name] - keys - optional
     latent_init = model_cfg.get("latent_init", "none")
     if latent_init not in LATENT_INITS:
         raise ValueError(f"model.latent_init: expected one of {LATENT_INITS}, got {latent_init!r}")
@@ -195,6 +198,7 @@ def build_video_model(
             init_mlp_hidden=int(model_cfg["init_mlp_hidden"]),
             code_affine=model_cfg.get("latent_init", "none") != "none",
             motion_code=model_cfg.get("motion_code", "e_motion"),
+            code_projection=model_cfg.get("code_projection"),
         )  # fmt: skip
     if name == "vibe":
         if vae is not None:

@@ -1,0 +1,16 @@
+# @package _global_
+# Not in the paper (issue #20): as vae_encoder_code (the motion code is the frozen VAE encoder's μ
+# of per-frame coarse poses), and that μ is then refined by 20 Adam steps (lr 0.1) on the code
+# alone until the decoded window's pelvis-centred joints fit the coarse poses' joints: the coarse
+# motion projected onto the decoder's manifold (MEVA.project_code; straight-through, so the coarse
+# regressor still learns through the VME). Runs in training and evaluation alike
+# (docs/models.md, "Does the VME decode motion?").
+# python src/run.py +ablation=code_projection
+model:
+  motion_code: vae_encoder
+  loss:
+    w_coarse: 1.0
+  code_projection:
+    steps: 20
+    lr: 0.1
+tags: [ablation, code_projection]

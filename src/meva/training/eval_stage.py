@@ -336,7 +336,7 @@ def training_recipe(model_cfg: Mapping[str, Any]) -> str:
         if int(projection.get("steps", 0)) > 0:
             extras.append(
                 f"code projected onto the decoder's motion "
-                f"({int(projection['steps'])} steps, lr {float(projection['lr']):g})"
+                f"({int(projection['steps'])} steps, lr {float(projection.get('lr', 0.1)):g})"
             )
     if model_cfg.get("latent_init", "none") != "none":
         extras.append(f"latent init {model_cfg['latent_init']}")

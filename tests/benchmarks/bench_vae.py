@@ -124,6 +124,8 @@ def main() -> None:
     parser.add_argument("--window", type=int, default=90)
     parser.add_argument("--precision", choices=PRECISIONS, default="auto", help="ours only")
     args = parser.parse_args()
+    if args.pairs < 2:
+        parser.error(f"--pairs: at least 2 (the per-pair ratios' quartiles), got {args.pairs}")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     precision = resolve_precision(args.precision)
     peaks = measure_peaks()

@@ -39,8 +39,10 @@ def _artifacts(root: Path, stage: str) -> list[str]:
 
 
 def _outcomes(caplog: pytest.LogCaptureFixture) -> dict[str, str]:
-    """stage → outcome, from the pipeline's '<stage> <key>: <outcome>' log lines of one run."""
-    line = re.compile(r"(vae|video|eval) \S+: (reused|computed|resumed|recomputed)")
+    """stage → outcome, from the pipeline's '── <stage> <key>: <outcome> in <N> s wall' log lines
+    of one run."""
+    outcome = r"(reused|computed|resumed|recomputed)"
+    line = re.compile(rf"── (vae|video|eval) \S+: {outcome} in \d+ s wall")
     matches = (line.fullmatch(r.getMessage()) for r in caplog.records if r.name == "meva.pipeline")
     return {m[1]: m[2] for m in matches if m}
 
@@ -76,6 +78,14 @@ def test_a_sweep_of_three_meva_ablations_trains_the_vae_once(
         assert value is not None and value == value  # the eval stage's PA-MPJPE, not NaN
         seen.append(_outcomes(caplog))
     assert seen[0] == {"vae": "computed", "video": "computed", "eval": "computed"}
+    headers = [r.getMessage() for r in caplog.records if r.getMessage().startswith("── ")]
+    # The last run: each stage opens with what it does and closes with its outcome and wall time.
+    vae_header = r"train the motion VAE <vae=vae_v2> on motion=synthetic, then score its"
+    assert re.fullmatch(rf"── vae \S+: {vae_header} reconstruction of held-out motion", headers[0])
+    video_header = r"train the video model <model=meva> on video=synthetic, selecting the"
+    assert re.fullmatch(rf"── video \S+: {video_header} checkpoint on the validation split",
+                        headers[2])  # fmt: skip
+    assert headers[4].startswith("── eval ") and "test sets" in headers[4]
     assert seen[1]["vae"] == "reused" and seen[2]["vae"] == "reused"
     assert seen[1]["video"] == "computed" and seen[2]["video"] == "computed"
     assert len(_artifacts(root, "vae")) == 1

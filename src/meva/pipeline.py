@@ -28,6 +28,7 @@ import logging
 import os
 import resource
 import sys
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +43,7 @@ from meva.store import RunStore, run_stage, select, stage_key
 from meva.store.artifact import CONFIG_NAME, MANIFEST_NAME, METRICS_NAME, Status
 from meva.store.provenance import fingerprint_files
 from meva.store.store import Outcome, StageResult
+from meva.third_party_notices import lightning_logs_through_root
 from meva.training.distributed import RANK0_WAIT_S, follower_reason, wait_for_rank0
 
 log = logging.getLogger(__name__)
@@ -191,7 +193,33 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
 
 
 def _stage_fn(cfg: DictConfig, plan: StagePlan, done: Mapping[str, Any]) -> Callable[..., dict]:
-    """The function that computes ``plan.stage`` into its artifact, given finished upstreams."""
+    """The function that computes ``plan.stage`` into its artifact, given finished upstreams
+    (the stage's module, and with it Lightning, imported; Lightning's lines routed through the
+    application's log handlers so that each prints once)."""
+    compute = _stage_compute(cfg, plan, done)
+    lightning_logs_through_root()
+    return compute
+
+
+def stage_purpose(cfg: DictConfig, stage: str) -> str:
+    """One line saying what ``stage`` does in this run, for the header a stage starts with."""
+    if stage == "vae":
+        return (f"train the motion VAE <vae={cfg.vae.name}> on motion={cfg.motion.name}, then "
+                "score its reconstruction of held-out motion")  # fmt: skip
+    if stage == "video":
+        return (f"train the video model <model={cfg.model.name}> on video={cfg.video.name}, "
+                "selecting the checkpoint on the validation split")  # fmt: skip
+    if stage == "eval":
+        return (f"evaluate the selected {cfg.model.name} checkpoint on video={cfg.video.name}'s "
+                f"test sets (window {cfg.eval.window}, seam {cfg.eval.seam})")  # fmt: skip
+    if stage == "predict":
+        return f"run the trained {cfg.model.name} on predict.input"
+    raise ValueError(f"stage: expected one of {(*STAGE_CHAIN, 'predict')}, got {stage!r}")
+
+
+def _stage_compute(
+    cfg: DictConfig, plan: StagePlan, done: Mapping[str, Any]
+) -> Callable[..., dict]:
     if plan.stage == "vae":
         from meva.training.vae_stage import run_vae_stage
 
@@ -265,9 +293,12 @@ def run(cfg: DictConfig) -> float | None:
         def compute(artifact: Any, resume: bool, p: StagePlan = p) -> dict:
             return _stage_fn(cfg, p, done)(artifact, resume)
 
+        log.info("── %s %s: %s", p.stage, p.key, stage_purpose(cfg, p.stage))
+        started = time.perf_counter()
         result = run_stage(store, p.stage, p.key, p.config, compute, force=bool(cfg.force),
                            upstream=p.upstream)  # fmt: skip
-        log.info("%s %s: %s", p.stage, p.key, result.outcome.value)
+        log.info("── %s %s: %s in %.0f s wall", p.stage, p.key, result.outcome.value,
+                 time.perf_counter() - started)  # fmt: skip
         done[p.stage] = result
     last = done[plans[-1].stage]
     table = last.artifact.file("metrics.md")

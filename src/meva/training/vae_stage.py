@@ -53,6 +53,7 @@ from meva.motion.corpus import (
 from meva.motion.windows import MotionWindows, whole_windows
 from meva.plain_config import plain
 from meva.precision import run_precision, trainer_precision
+from meva.third_party_notices import CHECKPOINT_DIR_WARNING
 from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.vae_eval import (
     PCAReference,
@@ -379,6 +380,8 @@ def run_vae_stage(cfg: DictConfig, out_dir: Path, resume: bool) -> dict[str, Any
     with warnings.catch_warnings():
         # Every DDP rank validates on all windows, so the epoch values need no sync_dist.
         warnings.filterwarnings("ignore", message=_SYNC_DIST_WARNING)
+        # The checkpoints live in the artifact folder, which the run store owns and has written.
+        warnings.filterwarnings("ignore", message=CHECKPOINT_DIR_WARNING)
         trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
     train_seconds = time.perf_counter() - started - data_seconds
     if not writes_stage_files(trainer):

@@ -61,6 +61,7 @@ from meva.motion.windows import MotionWindows
 from meva.plain_config import plain
 from meva.precision import run_precision, trainer_precision
 from meva.store import atomic_write
+from meva.third_party_notices import CHECKPOINT_DIR_WARNING
 from meva.training.distributed import is_follower, writes_stage_files
 from meva.training.eval_stage import evaluate_sequences
 from meva.training.latent_init import init_code_affine
@@ -408,6 +409,8 @@ def _fit(
         warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode")
         # Every DDP rank validates on all sequences, so the epoch values need no sync_dist.
         warnings.filterwarnings("ignore", message=r"It is recommended to use `self.log\(.*sync_")
+        # A resumed run's checkpoints/ holds its own last.ckpt, which it resumes from.
+        warnings.filterwarnings("ignore", message=CHECKPOINT_DIR_WARNING)
         trainer.fit(module, datamodule=data, ckpt_path=ckpt_path)
 
 

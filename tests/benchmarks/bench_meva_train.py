@@ -186,7 +186,7 @@ def main() -> None:
         return time.perf_counter() - wall, time.process_time() - cpu
 
     def ours_forward(features: torch.Tensor) -> dict[str, torch.Tensor]:
-        return model(features, with_smpl24=False)
+        return model(features, with_smpl24=False, with_pose_aa=False)  # as training calls it
 
     def ref_forward(features: torch.Tensor) -> dict[str, torch.Tensor]:
         return reference_forward(model, features)

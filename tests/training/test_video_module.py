@@ -250,3 +250,84 @@ def test_coarse_term_is_the_paper_loss_on_the_coarse_regressors_output(body) -> 
     with pytest.raises(ValueError, match="would come from the VAE encoder this model trains"):
         VideoLitModule(tuned, VideoLoss(), protocol, w_latent=1.0)
     VideoLitModule(tuned, VideoLoss(), protocol, w_coarse=1.0)
+
+
+def test_validation_items_of_read_only_arrays_are_owned_copies_without_a_warning() -> None:
+    import warnings
+
+    import numpy as np
+
+    from meva.training.video_module import SequenceDataset
+    from meva.video.dataset import VideoSequence
+
+    T = 5
+    features = np.arange(T * 4, dtype=np.float32).reshape(T, 4)
+    features.flags.writeable = False  # as a memory-mapped cache hands it out
+    seq = VideoSequence(name="s", dataset="d", fps=30.0, features=features,
+                        kp2d=np.zeros((T, 14, 3), np.float32), w_smpl=np.zeros(T, np.float32),
+                        w_3d=np.ones(T, np.float32), valid=np.ones(T, bool),
+                        joints3d=np.ones((T, 14, 3), np.float32))  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # torch's "not writable" UserWarning would raise here
+        item = SequenceDataset([seq])[0]
+    assert torch.equal(item["features"], torch.from_numpy(features.copy()))
+    item["features"][0, 0] = -1.0  # writing to it leaves the read-only source alone
+    assert features[0, 0] == 0.0
+    assert item["valid"].dtype == torch.bool and item["joints3d"].shape == (T, 14, 3)
+
+
+def test_training_skips_the_axis_angle_pose_only_a_discriminator_reads(body) -> None:
+    """Without a motion discriminator the generator's forward computes no ``pose_aa`` (the
+    losses read rotmat), and its loss and gradients are exactly those of the full forward."""
+    model = _meva(body).train()
+    batch = _latent_batch(model)
+    module = VideoLitModule(model, VideoLoss(), Protocol(window=W, overlap=0, seam="none"))
+    assert module.discriminator is None
+    calls = []
+    original = model.forward
+
+    def recording(*args, **kwargs):
+        out = original(*args, **kwargs)
+        calls.append("pose_aa" in out)
+        return out
+
+    model.forward = recording
+    try:
+        torch.manual_seed(1)
+        total, _ = module._generator_loss(batch)
+    finally:
+        del model.forward
+    assert calls == [False]
+    grads = torch.autograd.grad(total, [p for p in model.parameters() if p.requires_grad])
+    torch.manual_seed(1)
+    full = model(batch["features"], with_smpl24=False)  # with pose_aa, as before
+    assert "pose_aa" in full
+    reference, _ = VideoLoss()(full, batch)
+    assert torch.equal(total, reference)
+    ref_grads = torch.autograd.grad(reference, [p for p in model.parameters() if p.requires_grad])
+    assert all(torch.equal(a, b) for a, b in zip(grads, ref_grads, strict=True))
+
+
+def test_windowed_inference_computes_the_axis_angle_pose_only_when_asked(body) -> None:
+    model = _meva(body)
+    features = torch.randn(25, D, generator=torch.Generator().manual_seed(3))
+    seen = []
+    original = model.forward
+
+    def recording(*args, **kwargs):
+        out = original(*args, **kwargs)
+        seen.append("pose_aa" in out)
+        return out
+
+    model.forward = recording
+    try:
+        plain = predict_sequence(model, features, W, 2, "cut", 4)
+        with_aa = predict_sequence(model, features, W, 2, "cut", 4, extra=("pose_aa",))
+    finally:
+        del model.forward
+    assert set(seen[: len(seen) // 2]) == {False} and set(seen[len(seen) // 2 :]) == {True}
+    assert torch.equal(plain["pose_6d"], with_aa["pose_6d"]) and with_aa["pose_aa"].shape == (
+        25,
+        24,
+        3,
+    )

@@ -340,7 +340,11 @@ class MEVA(nn.Module):
         return self.vae.decode(z, steps=frames, first_frame=first)
 
     def forward(
-        self, features: torch.Tensor, with_smpl24: bool = True, with_vertices: bool = False
+        self,
+        features: torch.Tensor,
+        with_smpl24: bool = True,
+        with_vertices: bool = False,
+        with_pose_aa: bool = True,
     ) -> dict[str, torch.Tensor]:
         """Windows of features (N, T, D), T ≤ W → per-frame outputs (N, T, ·) (module docstring)."""
         check_window_features(features, self.feature_dim, self.vae.window)
@@ -361,6 +365,7 @@ class MEVA(nn.Module):
             refined.cam.reshape(N, T, _CAM_DIM),
             with_smpl24=with_smpl24,
             with_vertices=with_vertices,
+            with_pose_aa=with_pose_aa,
         )
         out["vme_pose_6d"] = vme
         out["motion_z"] = z

@@ -66,15 +66,19 @@ def parameter_outputs(
     cam: torch.Tensor,
     with_smpl24: bool = True,
     with_vertices: bool = False,
+    with_pose_aa: bool = True,
 ) -> dict[str, torch.Tensor]:
     """Per-frame outputs of regressed parameters, all with leading shape (N, T).
 
     Inputs: ``pose_6d`` (N, T, 144) (24 joints × 6D, column layout), ``shape`` (N, T, 10),
     ``cam`` (N, T, 3). Returns ``cam``, ``pose_6d``, ``rotmat`` (N, T, 24, 3, 3), ``pose_aa``
-    (N, T, 24, 3), ``shape``, ``joints3d`` (N, T, 14, 3) common-14 and ``kp2d`` (N, T, 14, 2)
-    crop-normalised; ``joints3d_smpl24`` (N, T, 24, 3) with ``with_smpl24`` and ``vertices``
-    (N, T, V, 3) with ``with_vertices``. Joints are in metres in the body's frame (no
-    translation).
+    (N, T, 24, 3) (with ``with_pose_aa``), ``shape``, ``joints3d`` (N, T, 14, 3) common-14 and
+    ``kp2d`` (N, T, 14, 2) crop-normalised; ``joints3d_smpl24`` (N, T, 24, 3) with
+    ``with_smpl24`` and ``vertices`` (N, T, V, 3) with ``with_vertices``. The axis-angle pose
+    costs a rotation-matrix-to-quaternion conversion per joint and frame; callers that read only
+    the losses' outputs (training without a motion discriminator, windowed inference that
+    stitches the 6D poses) skip it with ``with_pose_aa=False``. Joints are in metres in the
+    body's frame (no translation).
     """
     if pose_6d.dim() != 3 or pose_6d.shape[-1] != NUM_POSE_JOINTS * _ROT6D:
         raise ValueError(f"pose_6d: expected (N, T, 144), got {tuple(pose_6d.shape)}")
@@ -94,11 +98,12 @@ def parameter_outputs(
             "cam": cam,
             "pose_6d": pose_6d,
             "rotmat": rotmat,
-            "pose_aa": rotmat_to_aa(rotmat),
             "shape": shape,
             "joints3d": joints14,
             "kp2d": project_to_crop(joints14, cam),
         }
+        if with_pose_aa:
+            out["pose_aa"] = rotmat_to_aa(rotmat)
         if with_smpl24:
             out["joints3d_smpl24"] = body.joints(rotmat, shape)
         if with_vertices:

@@ -137,7 +137,11 @@ class VIBE(nn.Module):
             buffer.copy_(value)
 
     def forward(
-        self, features: torch.Tensor, with_smpl24: bool = True, with_vertices: bool = False
+        self,
+        features: torch.Tensor,
+        with_smpl24: bool = True,
+        with_vertices: bool = False,
+        with_pose_aa: bool = True,
     ) -> dict[str, torch.Tensor]:
         """Windows of features (N, T, D) → per-frame outputs (N, T, ·)."""
         check_window_features(features, self.feature_dim, None)
@@ -153,6 +157,7 @@ class VIBE(nn.Module):
             refined.cam.reshape(N, T, 3),
             with_smpl24=with_smpl24,
             with_vertices=with_vertices,
+            with_pose_aa=with_pose_aa,
         )
 
 

@@ -104,7 +104,7 @@ def predict_sequence(
 
     def run(batch: torch.Tensor) -> dict[str, torch.Tensor]:
         with inference_precision(precision, batch.device.type):
-            out = model(batch, with_smpl24=False)
+            out = model(batch, with_smpl24=False, with_pose_aa="pose_aa" in keys)
         missing = [k for k in keys if k not in out]
         if missing:
             raise ValueError(f"predict_sequence: {type(model).__name__} outputs no {missing} "
@@ -165,10 +165,17 @@ class SequenceDataset(Dataset):
         seq = self.sequences[index]
         return {
             "index": index,
-            "features": torch.from_numpy(np.ascontiguousarray(seq.features, dtype=np.float32)),
-            "joints3d": torch.from_numpy(np.ascontiguousarray(seq.joints3d, dtype=np.float32)),
-            "valid": torch.from_numpy(np.ascontiguousarray(seq.valid, dtype=bool)),
+            "features": _owned_tensor(seq.features, np.float32),
+            "joints3d": _owned_tensor(seq.joints3d, np.float32),
+            "valid": _owned_tensor(seq.valid, bool),
         }
+
+
+def _owned_tensor(array: np.ndarray, dtype: type) -> torch.Tensor:
+    """``array`` as a contiguous tensor of ``dtype``, copied when it is read-only (a memory-mapped
+    cache): torch cannot share a read-only array's memory safely, and warns when asked to."""
+    array = np.ascontiguousarray(array, dtype=dtype)
+    return torch.from_numpy(array if array.flags.writeable else array.copy())
 
 
 def _check_latent_weight(model: nn.Module, w_latent: float) -> None:
@@ -225,10 +232,10 @@ def _lsgan_fake(scores: torch.Tensor) -> torch.Tensor:
 class VideoLitModule(TrainingHooks, lightning.LightningModule):
     """Trains a video model (MEVA / VIBE); see the module docstring.
 
-    Args: ``model`` (its ``forward(features, with_smpl24)`` returns the output dict; an optional
-    ``discriminator`` attribute enables adversarial training), ``loss``, the optimiser and
-    schedule settings, ``protocol`` (validation windows/seams; its post-filter is not applied),
-    ``eval_chunk_size`` (windows per validation batch), ``w_motion_disc`` and the
+    Args: ``model`` (its ``forward(features, with_smpl24, with_pose_aa)`` returns the output
+    dict; an optional ``discriminator`` attribute enables adversarial training), ``loss``, the
+    optimiser and schedule settings, ``protocol`` (validation windows/seams; its post-filter is
+    not applied), ``eval_chunk_size`` (windows per validation batch), ``w_motion_disc`` and the
     discriminator's ``disc_lr`` / ``disc_weight_decay``, ``w_latent``, ``w_vme_motion`` and
     ``w_coarse`` (the latent-matching, VME-motion and coarse-pose terms' weights; 0 = off, the
     paper).
@@ -320,7 +327,9 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
 
     def _generator_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, dict]:
         self._check_batch(batch)
-        pred = self.model(batch["features"], with_smpl24=False)
+        # The axis-angle pose only feeds the motion discriminator (the losses read rotmat).
+        pred = self.model(batch["features"], with_smpl24=False,
+                          with_pose_aa=self.discriminator is not None)  # fmt: skip
         total, terms = self.loss(pred, batch)
         terms = dict(terms)
         if self.w_latent > 0:
@@ -357,7 +366,8 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         """The coarse regressor's per-frame parameters through the body and camera, as the
         outputs :class:`VideoLoss` reads."""
         return parameter_outputs(self.model.body, pred["coarse_pose_6d"], pred["coarse_shape"],
-                                 pred["coarse_cam"], with_smpl24=False)  # fmt: skip
+                                 pred["coarse_cam"], with_smpl24=False,
+                                 with_pose_aa=False)  # fmt: skip
 
     def _vme_motion_term(
         self, pred: Mapping[str, torch.Tensor], batch: Mapping[str, torch.Tensor]

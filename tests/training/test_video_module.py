@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import pytest
 import torch
 
@@ -276,6 +278,24 @@ def test_validation_items_of_read_only_arrays_are_owned_copies_without_a_warning
     assert item["valid"].dtype == torch.bool and item["joints3d"].shape == (T, 14, 3)
 
 
+@contextlib.contextmanager
+def _pose_aa_seen(model):
+    """Records, for each forward of ``model`` inside the block, whether it output ``pose_aa``."""
+    seen: list[bool] = []
+    original = model.forward
+
+    def recording(*args, **kwargs):
+        out = original(*args, **kwargs)
+        seen.append("pose_aa" in out)
+        return out
+
+    model.forward = recording
+    try:
+        yield seen
+    finally:
+        del model.forward
+
+
 def test_training_skips_the_axis_angle_pose_only_a_discriminator_reads(body) -> None:
     """Without a motion discriminator the generator's forward computes no ``pose_aa`` (the
     losses read rotmat), and its loss and gradients are exactly those of the full forward."""
@@ -283,20 +303,9 @@ def test_training_skips_the_axis_angle_pose_only_a_discriminator_reads(body) -> 
     batch = _latent_batch(model)
     module = VideoLitModule(model, VideoLoss(), Protocol(window=W, overlap=0, seam="none"))
     assert module.discriminator is None
-    calls = []
-    original = model.forward
-
-    def recording(*args, **kwargs):
-        out = original(*args, **kwargs)
-        calls.append("pose_aa" in out)
-        return out
-
-    model.forward = recording
-    try:
+    with _pose_aa_seen(model) as calls:
         torch.manual_seed(1)
         total, _ = module._generator_loss(batch)
-    finally:
-        del model.forward
     assert calls == [False]
     grads = torch.autograd.grad(total, [p for p in model.parameters() if p.requires_grad])
     torch.manual_seed(1)
@@ -311,20 +320,9 @@ def test_training_skips_the_axis_angle_pose_only_a_discriminator_reads(body) -> 
 def test_windowed_inference_computes_the_axis_angle_pose_only_when_asked(body) -> None:
     model = _meva(body)
     features = torch.randn(25, D, generator=torch.Generator().manual_seed(3))
-    seen = []
-    original = model.forward
-
-    def recording(*args, **kwargs):
-        out = original(*args, **kwargs)
-        seen.append("pose_aa" in out)
-        return out
-
-    model.forward = recording
-    try:
+    with _pose_aa_seen(model) as seen:
         plain = predict_sequence(model, features, W, 2, "cut", 4)
         with_aa = predict_sequence(model, features, W, 2, "cut", 4, extra=("pose_aa",))
-    finally:
-        del model.forward
     assert set(seen[: len(seen) // 2]) == {False} and set(seen[len(seen) // 2 :]) == {True}
     assert torch.equal(plain["pose_6d"], with_aa["pose_6d"]) and with_aa["pose_aa"].shape == (
         25,

@@ -296,6 +296,29 @@ def test_code_projection_runs_in_forward_and_is_off_with_zero_steps(body) -> Non
     assert torch.equal(plain.project_code(out["motion_z"], coarse), out["motion_z"])
 
 
+def test_code_projection_takes_its_training_steps_only_in_training_mode(body) -> None:
+    """train_steps: the steps while training (cheaper), steps: in evaluation; the same weights
+    give exactly the refinement of a model with that many steps."""
+    cheap = _meva(body, motion_code="vae_encoder",
+                  code_projection={"steps": 5, "lr": 0.1, "train_steps": 1})  # fmt: skip
+    one = _meva(body, motion_code="vae_encoder", code_projection={"steps": 1, "lr": 0.1})
+    five = _meva(body, motion_code="vae_encoder", code_projection={"steps": 5, "lr": 0.1})
+    torch.manual_seed(4)
+    start = torch.randn(2, 5)
+    poses = orthonormal_6d(torch.randn(2, W, 144))
+    cheap.train(), one.train()
+    trained = cheap.project_code(start, poses)
+    assert torch.equal(trained, one.project_code(start, poses))
+    cheap.eval(), five.eval()
+    evaluated = cheap.project_code(start, poses)
+    assert torch.equal(evaluated, five.project_code(start, poses))
+    assert not torch.allclose(trained, evaluated, atol=1e-4)
+    off = _meva(body, motion_code="vae_encoder",
+                code_projection={"steps": 5, "lr": 0.1, "train_steps": 0}).train()  # fmt: skip
+    assert torch.equal(off.project_code(start, poses), start)
+    assert not torch.equal(off.eval().project_code(start, poses), start)
+
+
 def test_code_projection_refuses_e_motion_and_bad_settings(body) -> None:
     with pytest.raises(ValueError, match="only a MEVA whose code is the VAE encoder"):
         _meva(body, code_projection={"steps": 5, "lr": 0.1})
@@ -305,6 +328,10 @@ def test_code_projection_refuses_e_motion_and_bad_settings(body) -> None:
         _meva(body, motion_code="vae_encoder", code_projection={"steps": 2, "lr": 0.0})
     with pytest.raises(TypeError, match="unexpected key"):
         _meva(body, motion_code="vae_encoder", code_projection={"steps": 2, "rate": 0.1})
+    with pytest.raises(ValueError, match="train_steps: expected an int"):
+        _meva(body, motion_code="vae_encoder", code_projection={"steps": 2, "train_steps": -1})
+    with pytest.raises(ValueError, match="train_steps=3 needs steps > 0"):
+        _meva(body, motion_code="vae_encoder", code_projection={"steps": 0, "train_steps": 3})
 
 
 def test_vae_encoder_code_refuses_a_fresh_vae_and_latent_init(body) -> None:

@@ -449,3 +449,13 @@ def test_complete_windows_score_the_whole_windows_only(root, trained) -> None:
                for s in sequences]  # fmt: skip
     reference = eval_stage.evaluate_sequences(model, cropped, none)
     assert result["metrics"]["mpjpe"] == pytest.approx(reference["metrics"]["mpjpe"])
+
+
+def test_the_recipe_line_names_the_projections_training_steps() -> None:
+    projected = {"motion_code": "vae_encoder", "loss": {"w_coarse": 1.0},
+                 "code_projection": {"steps": 20, "lr": 0.1}}  # fmt: skip
+    assert eval_stage.training_recipe(projected) == (
+        "paper losses + motion code = VAE encoder of coarse poses, w_coarse=1 + code projected "
+        "onto the decoder's motion (20 steps, lr 0.1) (not in the paper)")  # fmt: skip
+    projected["code_projection"]["train_steps"] = 2
+    assert "(20 steps, 2 in training, lr 0.1)" in eval_stage.training_recipe(projected)

@@ -334,9 +334,11 @@ def training_recipe(model_cfg: Mapping[str, Any]) -> str:
                       f"w_coarse={float(loss.get('w_coarse', 0.0)):g}")  # fmt: skip
         projection = model_cfg.get("code_projection") or {}
         if int(projection.get("steps", 0)) > 0:
+            train_steps = projection.get("train_steps")
+            trained = "" if train_steps is None else f", {int(train_steps)} in training"
             extras.append(
-                f"code projected onto the decoder's motion "
-                f"({int(projection['steps'])} steps, lr {float(projection.get('lr', 0.1)):g})"
+                f"code projected onto the decoder's motion ({int(projection['steps'])} steps"
+                f"{trained}, lr {float(projection.get('lr', 0.1)):g})"
             )
     if model_cfg.get("latent_init", "none") != "none":
         extras.append(f"latent init {model_cfg['latent_init']}")

@@ -254,13 +254,13 @@ def test_coarse_term_is_the_paper_loss_on_the_coarse_regressors_output(body) -> 
     VideoLitModule(tuned, VideoLoss(), protocol, w_coarse=1.0)
 
 
-def test_validation_items_of_read_only_arrays_are_owned_copies_without_a_warning() -> None:
+def test_validation_items_of_read_only_arrays_are_owned_copies_without_a_warning(body) -> None:
     import warnings
 
     import numpy as np
 
     from meva.training.video_module import SequenceDataset
-    from meva.video.dataset import VideoSequence
+    from meva.video.dataset import VideoSequence, owned_tensor
 
     T = 5
     features = np.arange(T * 4, dtype=np.float32).reshape(T, 4)
@@ -276,6 +276,23 @@ def test_validation_items_of_read_only_arrays_are_owned_copies_without_a_warning
     item["features"][0, 0] = -1.0  # writing to it leaves the read-only source alone
     assert features[0, 0] == 0.0
     assert item["valid"].dtype == torch.bool and item["joints3d"].shape == (T, 14, 3)
+    # A writable array is shared, not copied.
+    writable = np.zeros((2, 3), np.float32)
+    owned_tensor(writable, np.float32)[0, 0] = 5.0
+    assert writable[0, 0] == 5.0
+    # The evaluation's per-sequence prediction reads the same read-only features silently.
+    from meva.training.eval_stage import _predict_one
+
+    seq12 = VideoSequence(name="s", dataset="d", fps=30.0,
+                          features=np.random.default_rng(0).random((12, D), np.float32),
+                          kp2d=np.zeros((12, 14, 3), np.float32), w_smpl=np.zeros(12, np.float32),
+                          w_3d=np.zeros(12, np.float32), valid=np.ones(12, bool))  # fmt: skip
+    seq12.features.flags.writeable = False
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out, _, _ = _predict_one(_meva(body), seq12, Protocol(window=W, overlap=0, seam="none"),
+                                 None, False, 4, False, "fp32")  # fmt: skip
+    assert out["joints3d"].shape == (12, 14, 3)
 
 
 @contextlib.contextmanager

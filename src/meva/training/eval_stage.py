@@ -53,7 +53,7 @@ from meva.precision import run_precision
 from meva.store import atomic_write
 from meva.training.video_model import load_video_model
 from meva.training.video_module import predict_sequence, sequence_outputs
-from meva.video.dataset import VideoSequence
+from meva.video.dataset import VideoSequence, owned_tensor
 from meva.video.sources import video_split
 
 __all__ = [
@@ -174,7 +174,7 @@ def _predict_one(
     """One sequence through the model under ``protocol``: (the stitched outputs, the VME's
     common-14 joints when ``with_vme``, the ground-truth vertices when ``with_verts``)."""
     body = model.body
-    features = torch.from_numpy(np.ascontiguousarray(seq.features, dtype=np.float32))
+    features = owned_tensor(seq.features, np.float32)
     with torch.no_grad():
         stitched = predict_sequence(model, features, protocol.window, protocol.overlap,
                                     protocol.seam, chunk_size,

@@ -63,7 +63,7 @@ from meva.training.video_losses import (
     latent_match_loss,
     window_motion_loss,
 )
-from meva.video.dataset import VideoSequence
+from meva.video.dataset import VideoSequence, owned_tensor
 
 __all__ = [
     "SequenceDataset",
@@ -165,17 +165,10 @@ class SequenceDataset(Dataset):
         seq = self.sequences[index]
         return {
             "index": index,
-            "features": _owned_tensor(seq.features, np.float32),
-            "joints3d": _owned_tensor(seq.joints3d, np.float32),
-            "valid": _owned_tensor(seq.valid, bool),
+            "features": owned_tensor(seq.features, np.float32),
+            "joints3d": owned_tensor(seq.joints3d, np.float32),
+            "valid": owned_tensor(seq.valid, bool),
         }
-
-
-def _owned_tensor(array: np.ndarray, dtype: type) -> torch.Tensor:
-    """``array`` as a contiguous tensor of ``dtype``, copied when it is read-only (a memory-mapped
-    cache): torch cannot share a read-only array's memory safely, and warns when asked to."""
-    array = np.ascontiguousarray(array, dtype=dtype)
-    return torch.from_numpy(array if array.flags.writeable else array.copy())
 
 
 def _check_latent_weight(model: nn.Module, w_latent: float) -> None:

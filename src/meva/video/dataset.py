@@ -44,12 +44,21 @@ __all__ = [
     "collate_windows",
     "mixed_training_loader",
     "mixed_training_set",
+    "owned_tensor",
     "plan_training_windows",
 ]
 
 log = logging.getLogger(__name__)
 
 NUM_KEYPOINTS = 14
+
+
+def owned_tensor(array: np.ndarray, dtype: type | np.dtype) -> torch.Tensor:
+    """``array`` as a contiguous tensor of ``dtype``, sharing its memory where it is writable and
+    copied where it is read-only (a sequence memory-mapped from the video cache): torch cannot
+    share a read-only array safely, and warns when asked to."""
+    array = np.ascontiguousarray(array, dtype=dtype)
+    return torch.from_numpy(array if array.flags.writeable else array.copy())
 
 
 def _check_array(

@@ -5,6 +5,7 @@
 # motion projected onto the decoder's manifold (MEVA.project_code; straight-through, so the coarse
 # regressor still learns through the VME). Runs in training and evaluation alike
 # (docs/models.md, "Does the VME decode motion?").
+# +model.code_projection.train_steps=K (absent = steps) projects with K steps in training only.
 # python src/run.py +ablation=code_projection
 model:
   motion_code: vae_encoder

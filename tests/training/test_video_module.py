@@ -286,13 +286,16 @@ def test_validation_items_of_read_only_arrays_are_owned_copies_without_a_warning
     seq12 = VideoSequence(name="s", dataset="d", fps=30.0,
                           features=np.random.default_rng(0).random((12, D), np.float32),
                           kp2d=np.zeros((12, 14, 3), np.float32), w_smpl=np.zeros(12, np.float32),
-                          w_3d=np.zeros(12, np.float32), valid=np.ones(12, bool))  # fmt: skip
-    seq12.features.flags.writeable = False
+                          w_3d=np.zeros(12, np.float32), valid=np.ones(12, bool),
+                          pose=np.zeros((12, 72), np.float32),
+                          betas=np.zeros((12, 10), np.float32))  # fmt: skip
+    for array in (seq12.features, seq12.pose, seq12.betas):
+        array.flags.writeable = False
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        out, _, _ = _predict_one(_meva(body), seq12, Protocol(window=W, overlap=0, seam="none"),
-                                 None, False, 4, False, "fp32")  # fmt: skip
-    assert out["joints3d"].shape == (12, 14, 3)
+        out, _, verts = _predict_one(_meva(body), seq12, Protocol(window=W, overlap=0, seam="none"),
+                                     None, True, 4, False, "fp32")  # fmt: skip
+    assert out["joints3d"].shape == (12, 14, 3) and verts.shape[0] == 12
 
 
 @contextlib.contextmanager

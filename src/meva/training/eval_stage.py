@@ -184,8 +184,8 @@ def _predict_one(
         vme = _coarse_joints(body, stitched, post) if with_vme else None
         gt_verts = None
         if with_verts:
-            pose = torch.from_numpy(np.asarray(seq.pose, dtype=np.float32)).reshape(-1, 24, 3)
-            gt_verts = body(pose, torch.from_numpy(np.asarray(seq.betas, dtype=np.float32)))
+            pose = owned_tensor(seq.pose, np.float32).reshape(-1, 24, 3)
+            gt_verts = body(pose, owned_tensor(seq.betas, np.float32))
             gt_verts = gt_verts.vertices
     return out, vme, gt_verts
 

@@ -213,7 +213,7 @@ def stage_purpose(cfg: DictConfig, stage: str) -> str:
         return (f"evaluate the selected {cfg.model.name} checkpoint on video={cfg.video.name}'s "
                 f"test sets (window {cfg.eval.window}, seam {cfg.eval.seam})")  # fmt: skip
     if stage == "predict":
-        return f"run the trained {cfg.model.name} on predict.input"
+        return f"run the trained {cfg.model.name} on predict.input={cfg.predict.input}"
     raise ValueError(f"stage: expected one of {(*STAGE_CHAIN, 'predict')}, got {stage!r}")
 
 
@@ -330,9 +330,12 @@ def run_predict(cfg: DictConfig, store: RunStore, plans: list[StagePlan]) -> Non
     def compute(out: Any, resume: bool) -> dict:
         return run_predict_stage(cfg, out.path, checkpoint, video.key)
 
+    log.info("── predict %s: %s", predict.key, stage_purpose(cfg, "predict"))
+    started = time.perf_counter()
     result = run_stage(store, "predict", predict.key, predict.config, compute,
                        force=bool(cfg.force), upstream=predict.upstream)  # fmt: skip
-    log.info("predict %s: %s", predict.key, result.outcome.value)
+    log.info("── predict %s: %s in %.0f s wall", predict.key, result.outcome.value,
+             time.perf_counter() - started)  # fmt: skip
     files = sorted(p.name for p in result.artifact.path.iterdir() if p.is_file())
     log.info("Predictions of %s on %s: %s (%s)", video.key, cfg.predict.input,
              result.artifact.path, ", ".join(files))  # fmt: skip

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import logging
+import re
 import sys
 from pathlib import Path
 
@@ -164,7 +165,9 @@ def test_a_second_run_reuses_the_predict_artifact(
     pipeline.run(cfg)
     with caplog.at_level(logging.INFO):
         pipeline.run(cfg)
-    assert any(r.getMessage().endswith(": reused") for r in caplog.records)
+    messages = [r.getMessage() for r in caplog.records if r.name == "meva.pipeline"]
+    assert any(re.fullmatch(r"── predict predict-\S+: reused in \d+ s wall", m) for m in messages)
+    assert any(m.startswith("── predict ") and "on predict.input=" in m for m in messages)
 
 
 @pytest.mark.parametrize(

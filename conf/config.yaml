@@ -24,6 +24,14 @@ seed: 0
 # bf16-mixed where the hardware runs bf16 products natively (AVX512-BF16 / AMX CPUs, bf16 CUDA
 # devices), fp32 elsewhere; the resolved value is in every stage key (docs/precision.md).
 precision: auto
+# The authors' released checkpoints (docs/models.md, "Released checkpoints"): with `checkpoint`
+# (a MEVA or VIBE .pth.tar; the run's model= must be its kind) stage=eval / stage=predict run it
+# instead of training; `vae` (a vae_rec_2 .p file) beside a MEVA checkpoint must be its own VAE.
+# window: frames, null = the original's (MEVA 90, VIBE 16); model.seqlen and eval.window follow.
+released:
+  checkpoint: null
+  vae: null
+  window: null
 # Recompute a stage even if its artifact exists in the run store.
 force: false
 task_name: run

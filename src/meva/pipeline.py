@@ -39,6 +39,11 @@ from omegaconf import DictConfig, OmegaConf
 from meva.config_checks import check_video_config
 from meva.plain_config import plain
 from meva.precision import run_precision
+from meva.released.stage import (
+    released_checkpoint,
+    released_config,
+    released_fingerprints,
+)
 from meva.store import RunStore, run_stage, select, stage_key
 from meva.store.artifact import CONFIG_NAME, MANIFEST_NAME, METRICS_NAME, Status
 from meva.store.provenance import fingerprint_files
@@ -55,7 +60,8 @@ TARGETS = ("body", "plan", "all", *STAGE_CHAIN, "predict")
 # Config keys that hold machine paths or only change logging: never part of a stage key (the
 # data a path points at enters the key through its fingerprint instead).
 _PATH_KEYS = ("motion.root", "motion.mapping_file", "motion.workers", "video.db_dir",
-              "body.model_path", "body.h36m_regressor_path", "predict.input")  # fmt: skip
+              "body.model_path", "body.h36m_regressor_path", "predict.input",
+              "released.checkpoint", "released.vae")  # fmt: skip
 # The same keys inside each corpus of a mix (motion.corpora.<name>.corpus.<key>); `workers`
 # (conversion processes) changes no number.
 _CORPUS_KEYS = ("root", "mapping_file", "workers")
@@ -109,10 +115,10 @@ def data_fingerprint(cfg: DictConfig, include: list[str]) -> dict[str, str]:
     Generated data (``motion=synthetic``, ``video=synthetic``, the built-in body) is identified by
     its config (seeds and knobs), which the key already holds.
     """
-    sources = {
-        "body": ("body.model_path", None),
-        "video": ("video.db_dir", None),
-        "predict": ("predict.input", None),
+    sources = {  # name in the key: (the group that must be included, the path key)
+        "body": ("body", "body.model_path"),
+        "video": ("video", "video.db_dir"),
+        "predict": ("predict", "predict.input"),
     }
     out: dict[str, str] = {}
     if "motion" in include:
@@ -125,7 +131,7 @@ def data_fingerprint(cfg: DictConfig, include: list[str]) -> dict[str, str]:
             hashes.update(part if key == "motion.root" else {key: part})
         if hashes:
             out["motion"] = stage_key("data", hashes, {}).removeprefix("data-")
-    for group, (path_key, pattern_key) in sources.items():
+    for name, (group, path_key) in sources.items():
         if group not in include:
             continue
         root = OmegaConf.select(cfg, path_key, default=None)
@@ -134,12 +140,11 @@ def data_fingerprint(cfg: DictConfig, include: list[str]) -> dict[str, str]:
         root = Path(str(root))
         if not root.exists():
             raise FileNotFoundError(f"{path_key}={root}: no such file or folder")
-        pattern = OmegaConf.select(cfg, pattern_key, default="**/*") if pattern_key else "**/*"
-        files = [root] if root.is_file() else sorted(p for p in root.glob(pattern) if p.is_file())
+        files = [root] if root.is_file() else sorted(p for p in root.glob("**/*") if p.is_file())
         if not files:
-            raise FileNotFoundError(f"{path_key}={root}: no files match {pattern!r}")
+            raise FileNotFoundError(f"{path_key}={root}: the folder holds no files")
         hashes = fingerprint_files(files, base=root if root.is_dir() else root.parent)
-        out[group] = stage_key("data", hashes, {}).removeprefix("data-")
+        out[name] = stage_key("data", hashes, {}).removeprefix("data-")
     return out
 
 
@@ -154,7 +159,13 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
     - ``eval`` hashes ``eval`` and the ``video`` key (a post-filter change re-runs only eval);
     - ``predict`` (``stage=predict`` only) hashes ``predict`` (the input by its content, not its
       path), ``eval`` (windows, seams, post-filter) and the ``video`` key.
+
+    With ``released.checkpoint`` (:mod:`meva.released.stage`) a ``released`` stage, hashing the
+    files' content (not their names), ``released``, ``body`` and ``model.{name,loss,training}``,
+    takes the place of
+    ``vae`` and ``video``: ``eval`` and ``predict`` read its key instead of the video key.
     """
+    cfg = released_config(cfg)  # a released model's window (its stage checked)
     target = {"all": "eval", "plan": "eval", "predict": "video"}.get(cfg.stage, cfg.stage)
     if target not in STAGE_CHAIN:
         raise ValueError(f"stage: expected one of {list(TARGETS)}, got {cfg.stage!r}")
@@ -162,19 +173,25 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
         check_video_config(cfg)
     plans: dict[str, StagePlan] = {}
     precision = run_precision(cfg)
-    if needs_vae(cfg) or target == "vae":
+    if released_checkpoint(cfg) is not None:
+        include = ["released", "body", "model.name", "model.loss", "model.training"]
+        config = _subset(cfg, include, precision)
+        config["data"] = {**config.get("data", {}), **released_fingerprints(cfg)}
+        plans["released"] = StagePlan("released", stage_key("released", config, {}), config, {})
+    elif needs_vae(cfg) or target == "vae":
         config = _subset(cfg, ["motion", "augment", "vae", "body", "seed", "trainer"], precision)
         plans["vae"] = StagePlan("vae", stage_key("vae", config, {}), config, {})
-    if target in ("video", "eval"):
+    if target in ("video", "eval") and "released" not in plans:
         include = ["video", "motion", "model", "body", "seed", "trainer"]
         if cfg.model.name == "meva":
             include.append("vae")
         config = _subset(cfg, include, precision)
         upstream = {"vae": plans["vae"].key} if "vae" in plans else {}
         plans["video"] = StagePlan("video", stage_key("video", config, upstream), config, upstream)
+    model = plans["released"] if "released" in plans else plans.get("video")
     if target == "eval":
         config = _subset(cfg, ["eval"], precision)
-        upstream = {"video": plans["video"].key}
+        upstream = {model.stage: model.key}
         plans["eval"] = StagePlan("eval", stage_key("eval", config, upstream), config, upstream)
     if cfg.stage == "predict":
         if cfg.predict.get("input") is None:
@@ -186,7 +203,7 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
 
         check_input_path(str(cfg.predict.input))
         config = _subset(cfg, ["predict", "eval"], precision)
-        upstream = {"video": plans["video"].key}
+        upstream = {model.stage: model.key}
         plans["predict"] = StagePlan("predict", stage_key("predict", config, upstream), config,
                                      upstream)  # fmt: skip
     return list(plans.values())
@@ -214,7 +231,11 @@ def stage_purpose(cfg: DictConfig, stage: str) -> str:
                 f"test sets (window {cfg.eval.window}, seam {cfg.eval.seam})")  # fmt: skip
     if stage == "predict":
         return f"run the trained {cfg.model.name} on predict.input={cfg.predict.input}"
-    raise ValueError(f"stage: expected one of {(*STAGE_CHAIN, 'predict')}, got {stage!r}")
+    if stage == "released":
+        return (f"import the released {cfg.model.name} checkpoint "
+                f"{Path(str(released_checkpoint(cfg))).name} as the project's model")  # fmt: skip
+    raise ValueError(f"stage: expected one of {(*STAGE_CHAIN, 'predict', 'released')}, got "
+                     f"{stage!r}")  # fmt: skip
 
 
 def _stage_compute(
@@ -237,10 +258,15 @@ def _stage_compute(
                 )
             vae_ckpt = vae.artifact.path / str(vae.metrics["checkpoint"])
         return lambda artifact, resume: run_video_stage(cfg, artifact.path, resume, vae_ckpt)
+    if plan.stage == "released":
+        from meva.released.stage import run_released_stage
+
+        return lambda artifact, resume: run_released_stage(cfg, artifact.path)
     from meva.training.eval_stage import run_eval_stage
     from meva.training.video_model import MODEL_FILE
 
-    video_ckpt = done["video"].artifact.path / MODEL_FILE
+    (source,) = plan.upstream  # "video", or "released" for a released checkpoint
+    video_ckpt = done[source].artifact.path / MODEL_FILE
     return lambda artifact, resume: run_eval_stage(cfg, artifact.path, video_ckpt)
 
 
@@ -271,6 +297,7 @@ def run(cfg: DictConfig) -> float | None:
         from meva.geometry.demo import body_demo
 
         return body_demo(cfg).get("optimized_metric")
+    cfg = released_config(cfg)
     follower = follower_reason()
     if follower is not None:
         return follow_rank0(cfg, follower)
@@ -318,7 +345,11 @@ def run_predict(cfg: DictConfig, store: RunStore, plans: list[StagePlan]) -> Non
     from meva.training.video_model import MODEL_FILE
 
     video, predict = plans[-2], plans[-1]
-    artifact = store.artifact("video", video.key)
+    if video.stage == "released":  # importing a released checkpoint is not training
+        log.info("── released %s: %s", video.key, stage_purpose(cfg, "released"))
+        run_stage(store, "released", video.key, video.config, _stage_fn(cfg, video, {}),
+                  force=bool(cfg.force))  # fmt: skip
+    artifact = store.artifact(video.stage, video.key)
     if artifact.status is not Status.DONE:
         raise ValueError(
             f"stage=predict: the video model of this config (video {video.key}) is "

@@ -62,6 +62,7 @@ __all__ = [
     "evaluate_sequences",
     "format_eval_table",
     "load_checked_model",
+    "model_recipe",
     "run_eval_stage",
     "training_recipe",
 ]
@@ -320,6 +321,16 @@ def _coarse_for(model: MEVA | VIBE) -> bool:
     return True
 
 
+def model_recipe(meta: Mapping[str, Any]) -> str:
+    """How the evaluated model was trained, in words: the authors' training for a released
+    checkpoint (:mod:`meva.released.stage`), else :func:`training_recipe`."""
+    released = meta.get("released")
+    if released:
+        return (f"released {released['kind']} checkpoint {released['file']} (the authors' "
+                f"training; sha256 {released['sha256'][:12]})")  # fmt: skip
+    return training_recipe(meta["model"])
+
+
 def training_recipe(model_cfg: Mapping[str, Any]) -> str:
     """Which training recipe a video model's resolved ``model`` config ran, in words: the
     paper's losses, or with each switch of issue #20 that is on (none is in the paper): the motion
@@ -398,7 +409,7 @@ def run_eval_stage(
     - ``metrics.json`` (returned): ``test`` (per test set its metrics), ``counts`` (per test set
       ``n_frames``, the evaluated frames, ``n_sequences`` and ``seam_fraction``), ``protocol``
       (the card),
-      ``val``, ``model``, ``recipe`` (:func:`training_recipe`), ``selected``,
+      ``val``, ``model``, ``recipe`` (:func:`model_recipe`), ``selected``,
       ``optimized_metric`` (the validation PA-MPJPE);
     - ``metrics.md`` (a table with the card) and ``per_sequence.json`` (per test set the
       per-sequence metrics and the card with the counts);
@@ -442,14 +453,15 @@ def run_eval_stage(
     card = f"{protocol.card()} | precision={run_precision(cfg)}"
     summary = {
         "model": meta["model"]["name"],
-        "recipe": training_recipe(meta["model"]),
+        "recipe": model_recipe(meta),
         "selected": meta["selected"],
         "protocol": card,
         "test": {k: v["metrics"] for k, v in results.items()},
         "counts": counts,
         "val": meta["val_metrics"],
-        # A sweep optimises the validation PA-MPJPE of the evaluated model, never a test number.
-        "optimized_metric": meta["val_metrics"]["pa_mpjpe"],
+        # A sweep optimises the validation PA-MPJPE of the evaluated model, never a test number
+        # (a released checkpoint has none).
+        "optimized_metric": meta["val_metrics"].get("pa_mpjpe"),
     }
     _write_eval_arrays(out_dir, results)
     _write_text(out_dir / "per_sequence.json", json.dumps(

@@ -226,10 +226,13 @@ def save_video_model(
     feature_dim: int,
     selected: str,
     val_metrics: Mapping[str, float],
+    released: Mapping[str, Any] | None = None,
 ) -> None:
     """Write ``model``'s weights, what rebuilding them needs (the resolved ``model``,
     ``vae.model`` and ``body`` configs, the feature size) and which checkpoint was ``selected``
-    with its validation metrics, atomically."""
+    with its validation metrics, atomically. ``released`` (kind, file name, SHA-256) marks a
+    model imported from the authors' released checkpoint (:mod:`meva.released.stage`), which
+    has no validation metrics."""
     payload = {
         "format": _MODEL_FORMAT,
         "model": dict(model_cfg),
@@ -238,6 +241,7 @@ def save_video_model(
         "feature_dim": int(feature_dim),
         "selected": selected,
         "val_metrics": {k: float(v) for k, v in val_metrics.items()},
+        "released": None if released is None else dict(released),
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
     }
     with atomic_write(path) as stream:

@@ -90,3 +90,26 @@ rows:
     label: MEVA on 2D keypoints (ours)
     in_paper: false
     overrides: ["+video.features=keypoints"]
+  # The authors' released checkpoints (issue #30, docs/models.md "Released checkpoints"), run by
+  # the project's networks under this protocol: put the files in ${paths.data_dir}/released/ and
+  # build the report on the community's data (video=vibe_db body=smpl ...); without the file, or
+  # on the built-in benchmark (simulated features, not ResNet-50's), a row reads `no data`.
+  # One run each (a released model has no training seed).
+  - id: meva_released
+    label: MEVA, released checkpoint (meva_3dpw.pth.tar)
+    in_paper: false
+    released: true
+    overrides: [model=meva, "released.checkpoint=${paths.data_dir}/released/meva_3dpw.pth.tar"]
+    note: "the paper's MEVA row is this model's (3DPW 86.9 / 54.7 / 11.6); the repository's README gives PA-MPJPE 51.9 on 3DPW, 62.6 on MPI-INF-3DHP, 48.1 on H3.6M"
+  - id: vibe_released_wo_3dpw
+    label: VIBE, released checkpoint (vibe_model_wo_3dpw.pth.tar)
+    in_paper: false
+    released: true
+    overrides: [model=vibe, "released.checkpoint=${paths.data_dir}/released/vibe_model_wo_3dpw.pth.tar"]
+    note: "VIBE's doc/eval.md for this file on 3DPW: MPJPE 93.59, PA-MPJPE 56.56, ACC-ERR 27.99"
+  - id: vibe_released_w_3dpw
+    label: VIBE, released checkpoint (vibe_model_w_3dpw.pth.tar)
+    in_paper: false
+    released: true
+    overrides: [model=vibe, "released.checkpoint=${paths.data_dir}/released/vibe_model_w_3dpw.pth.tar"]
+    note: "trained with 3DPW's training set; the VIBE row MEVA's Table 2 cites (3DPW 82.9 / 51.9 / 23.4) is VIBE's paper's"

@@ -93,12 +93,9 @@ def test_a_missing_or_unexpected_tensor_is_named(files, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"keys no released VIBE has: \['extra_head'\]"):
         build_released(read_released(extra), body)
     wrong = _resaved(
-        files,
-        tmp_path,
-        "meva",
-        lambda s: s.update({"vae_model.d_out.weight": torch.zeros(144, 256)}),
+        files, tmp_path, "vibe", lambda s: s.update({"regressor.deccam.weight": torch.zeros(3, 8)})
     )
-    with pytest.raises(ValueError, match=r"vae_model\.d_out\.weight has shape \(144, 256\)"):
+    with pytest.raises(ValueError, match=r"regressor\.deccam\.weight has shape \(3, 8\)"):
         build_released(read_released(wrong), body)
 
 

@@ -14,6 +14,7 @@ import torch
 from ci_config import ci_cfg
 from meva import pipeline
 from meva.geometry.body import BodyModel
+from meva.precision import inference_precision
 from meva.released.files import read_released
 from meva.released.weights import build_released
 
@@ -137,3 +138,18 @@ def test_predict_with_a_released_checkpoint_writes_the_originals_pose_betas_and_
               "betas": relative_error(out["betas"], want[:, 75:])}  # fmt: skip
     log.info("%s through stage=predict (max relative error): %s", kind, errors)
     assert max(errors.values()) <= RTOL, errors
+
+
+def test_under_bf16_mixed_the_difference_is_measured_not_hidden(files, official) -> None:
+    """bf16 products leave ~3e-3 relative on the code, the VME, camera and shape (reported in
+    docs/models.md); the parity above holds in fp32 only."""
+    built = build_released(read_released(files["meva"]), BodyModel.builtin())
+    with torch.no_grad(), inference_precision("bf16-mixed", "cpu"):
+        out = built.model(torch.from_numpy(official["meva_features"]))
+    want = official["meva_theta"]
+    errors = {"meva_motion_z": relative_error(out["motion_z"].float(), official["meva_motion_z"]),
+              "meva_vme_6d": relative_error(out["vme_pose_6d"].float(), official["meva_vme_6d"]),
+              "cam": relative_error(out["cam"].float(), want[..., :3]),
+              "shape": relative_error(out["shape"].float(), want[..., 75:])}  # fmt: skip
+    log.info("MEVA under bf16-mixed (max relative error): %s", errors)
+    assert all(1e-4 < e < 2e-2 for e in errors.values()), errors

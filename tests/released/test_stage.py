@@ -23,20 +23,22 @@ def _plans(root: Path, stage: str, *overrides: str) -> dict[str, pipeline.StageP
 def test_the_released_stage_is_keyed_by_the_files_content_and_replaces_training(
     files, tmp_path: Path
 ) -> None:
-    copy = tmp_path / "elsewhere" / "renamed.pth.tar"
-    copy.parent.mkdir()
-    shutil.copy(files["meva"], copy)
     plans = _plans(tmp_path, "eval", "model=meva", f"released.checkpoint={files['meva']}")
     assert list(plans) == ["released", "eval"]  # no vae, no video stage
     assert plans["eval"].upstream == {"released": plans["released"].key}
     assert plans["eval"].config["eval"]["window"] == 90  # the released MEVA's window
-    moved = _plans(tmp_path, "eval", "model=meva", f"released.checkpoint={copy}")
-    assert moved["released"].key == plans["released"].key
+    copy = tmp_path / "elsewhere" / "renamed.pth.tar"
+    copy.parent.mkdir()
+    shutil.copy(files["vibe"], copy)
+    original = _plans(tmp_path, "eval", "model=vibe", f"released.checkpoint={files['vibe']}")
+    moved = _plans(tmp_path, "eval", "model=vibe", f"released.checkpoint={copy}")
+    assert moved["released"].key == original["released"].key
+    assert original["eval"].config["eval"]["window"] == 16  # VIBE's
     data = bytearray(copy.read_bytes())
     data[len(data) // 2] ^= 1  # one bit of one weight
     copy.write_bytes(bytes(data))
-    assert _plans(tmp_path, "eval", "model=meva", f"released.checkpoint={copy}")[
-        "released"].key != plans["released"].key  # fmt: skip
+    changed = _plans(tmp_path, "eval", "model=vibe", f"released.checkpoint={copy}")
+    assert changed["released"].key != original["released"].key
     vibe = _plans(tmp_path, "eval", "model=vibe", f"released.checkpoint={files['vibe']}",
                   "released.window=32")  # fmt: skip
     assert vibe["eval"].config["eval"]["window"] == 32

@@ -142,6 +142,9 @@ def test_null_paper_value_means_not_reported_and_is_no_problem(tmp_path: Path) -
         ("overrides: []", "overrides: +ablation=no_ste", "row 'meva': 'overrides' must be a list"),
         ("    overrides: []", "    reported_only: true\n    overrides: [+ablation=no_ste]",
          "a reported_only row (a cited method) has no overrides"),
+        ("    overrides: []", "    released: true\n    overrides: [model=meva]",
+         "a released row is run (not reported_only) in an eval table, with a "
+         "released.checkpoint=PATH override"),
         ("rows:", "rows: []\nx:", "t.yaml: 'rows' must be a non-empty list"),
         ("  - {id: a, paper: 3DPW, ours: wild}", "  - {id: a, paper: 3DPW}",
          "dataset 'a': 'ours' is required"),

@@ -281,8 +281,15 @@ def test_regenerating_from_the_same_store_gives_the_same_files(composer, tmp_pat
     index = texts[tmp_path / "reports" / "README.md"]
     assert "| Table 4 — ablation of MEVA | [table4_meva_ablation.md](table4_meva_ablation.md) · " \
            "[csv](table4_meva_ablation.csv) | 4/4 rows done |" in index  # fmt: skip
-    # Table 2: MEVA done; VIBE and the two keypoint rows (VIBE, MEVA) not run.
-    assert "| 1/4 rows done (not run) |" in index
+    # Table 2: MEVA done; VIBE and the two keypoint rows (VIBE, MEVA) not run; the three
+    # released checkpoints' rows no data (simulated features are not what they read), one run each.
+    assert "| 1/7 rows done (no data, not run) |" in index
+    table2 = texts[tmp_path / "reports" / "table2_sota.md"]
+    assert ("| MEVA, released checkpoint (meva_3dpw.pth.tar) | no data | not in paper | no data | "
+            "not in paper | no data | not in paper | 0/1 | no data |") in table2  # fmt: skip
+    assert ("row 'vibe_released_w_3dpw': video=synthetic: a released model reads the ResNet-50 "
+            "features of real video; build the report with video=vibe_db body=smpl") in table2
+    assert "released.checkpoint=/" not in table2  # no resolved path of this machine
     # The real-motion variant of Table 4, without ../shared/data under tmp_path: every row says
     # "no data" with the missing folder, and the report is still ok (no spec problem).
     assert (f"[{TABLE4}_mocap.md]({TABLE4}_mocap.md) · [csv]({TABLE4}_mocap.csv) | 0/4 rows "

@@ -37,7 +37,7 @@ from typing import Any
 import torch
 
 from meva.geometry.body import BodyModel
-from meva.geometry.rotations import _SPIN_TO_CANONICAL
+from meva.geometry.rotations import rot6d_spin_to_canonical
 from meva.models.meva import MEVA
 from meva.models.vae import MotionVAE
 from meva.models.vibe import VIBE
@@ -222,24 +222,10 @@ def vae_key(key: str) -> str | None:
 
 
 # The video models: (original prefix, project prefix); GRU and Linear names are torch's on both.
+_REGRESSOR_KEYS = (("regressor.fc", "regressor.fc"), ("regressor.dec", "regressor.dec"))
 _VIDEO_KEYS: Mapping[str, tuple[tuple[str, str], ...]] = {
-    "MEVA": (
-        ("feat_encoder.", "ste."),
-        ("motion_encoder.", "motion_encoder."),
-        ("regressor.fc1.", "regressor.fc1."),
-        ("regressor.fc2.", "regressor.fc2."),
-        ("regressor.decpose.", "regressor.decpose."),
-        ("regressor.decshape.", "regressor.decshape."),
-        ("regressor.deccam.", "regressor.deccam."),
-    ),
-    "VIBE": (
-        ("encoder.", "encoder."),
-        ("regressor.fc1.", "regressor.fc1."),
-        ("regressor.fc2.", "regressor.fc2."),
-        ("regressor.decpose.", "regressor.decpose."),
-        ("regressor.decshape.", "regressor.decshape."),
-        ("regressor.deccam.", "regressor.deccam."),
-    ),
+    "MEVA": (("feat_encoder.", "ste."), ("motion_encoder.", "motion_encoder."), *_REGRESSOR_KEYS),
+    "VIBE": (("encoder.", "encoder."), *_REGRESSOR_KEYS),
 }
 _BUFFERS = {"regressor.init_shape": "mean_shape", "regressor.init_cam": "mean_cam"}
 
@@ -257,8 +243,9 @@ def _mapped_vae(state: Mapping[str, torch.Tensor], prefix: str, into: str) -> di
 
 def _spin_pose_rows(pose_dim: int) -> torch.Tensor:
     """Index i of the project's 6D pose vector → the index of the same value in SPIN's layout."""
-    joints = pose_dim // 6
-    return torch.tensor([6 * j + _SPIN_TO_CANONICAL[i] for j in range(joints) for i in range(6)])
+    # canonical[i] = spin[order[i]]: the conversion applied to the indices themselves.
+    order = rot6d_spin_to_canonical(torch.arange(6, dtype=torch.float64)).long()
+    return (6 * torch.arange(pose_dim // 6)[:, None] + order).reshape(-1)
 
 
 def _to_canonical_6d(

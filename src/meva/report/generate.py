@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from meva.config_checks import REAL_VIDEO_SOURCES
 from meva.report.claims import Claim, load_claims
 from meva.report.claims_page import write_claims
 from meva.report.compose import RowComposer, RowIssue, RunPlan
@@ -27,6 +28,7 @@ from meva.report.specs import (
     CLAIMS_FILE,
     FIGURES_FILE,
     FigureSpec,
+    RowSpec,
     SpecError,
     TableSpec,
     corpus_variants,
@@ -200,9 +202,27 @@ def _plan_table(spec: TableSpec, composer: RowComposer, seeds: tuple[int, ...]) 
         if row.reported_only:
             continue
         where = f"{spec.path.name}, row '{row.id}'"
+        if row.released:  # one run: a released checkpoint has no training seed
+            planned[row.id] = [_released_row(composer, spec.stage, row, seeds[0], where)]
+            continue
         planned[row.id] = [composer.plan(spec.stage, row.id, row.overrides, s, where)
                            for s in seeds]  # fmt: skip
     return planned
+
+
+def _released_row(
+    composer: RowComposer, stage: str, row: RowSpec, seed: int, where: str
+) -> RunPlan | RowIssue:
+    """A released row's one plan; ``no data`` where the report's video is not a real database
+    (the released models read the ResNet-50 features of real frames), said before the file is
+    looked for."""
+    base = composer.config(stage, row.overrides, where)
+    video = None if isinstance(base, str) else str(base.video.name)
+    if video is not None and video not in REAL_VIDEO_SOURCES:
+        why = (f"video={video}: a released model reads the ResNet-50 features of real video; "
+               "build the report with video=vibe_db body=smpl")  # fmt: skip
+        return RowIssue(row.id, seed, f"{where}: {why}", absent=why)
+    return composer.plan(stage, row.id, row.overrides, seed, where)
 
 
 def _plan_figure(spec: FigureSpec, composer: RowComposer) -> list[RunPlan | RowIssue]:

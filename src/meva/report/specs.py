@@ -12,7 +12,10 @@ A table spec (one file per table, the file's stem is the table's name) names:
 - ``rows``: ``id``, ``label``, ``overrides`` (a list for ``src/run.py``), ``paper`` (mapping paper
   dataset name → metric id → value; null = the paper reports none), and optionally ``method``
   (``vae`` tables: which reconstruction to read, default ``vae``), ``in_paper: false`` (our own
-  reference row, no paper values), ``reported_only: true`` (a cited method: paper values only);
+  reference row, no paper values), ``reported_only: true`` (a cited method: paper values only),
+  ``released: true`` (the authors' released checkpoint its overrides name through
+  ``released.checkpoint``: run once, at the table's first seed, since it has no training seed;
+  it reads real video features, so on the built-in benchmark it reads ``no data``);
 - ``config_columns``: optional mapping column header → dotted config path shown per row;
 - ``note_metrics``: optional metrics (as ``metrics``) the paper does not report, printed per row
   and dataset in the page's "Notes" section instead of as columns (e.g. the within-window motion);
@@ -67,7 +70,8 @@ STAGES = ("vae", "eval")
 ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9_]*")
 _TABLE_KEYS = {"title", "caption", "stage", "seeds", "metrics", "datasets", "rows",
                "config_columns", "note_metrics", "corpora"}  # fmt: skip
-_ROW_KEYS = {"id", "label", "overrides", "paper", "method", "in_paper", "reported_only", "note"}
+_ROW_KEYS = {"id", "label", "overrides", "paper", "method", "in_paper", "reported_only", "note",
+             "released"}  # fmt: skip
 _FIGURE_KEYS = {"id", "kind", "title", "caption", "test_set", "seed", "rows", "joint"}
 
 
@@ -124,6 +128,7 @@ class RowSpec:
     in_paper: bool = True
     reported_only: bool = False
     note: str | None = None
+    released: bool = False
 
     def paper_value(self, dataset: str, metric: str) -> float | None:
         """The paper's value (None: not reported, or missing from the spec)."""
@@ -377,6 +382,14 @@ def _row(item: Mapping, table: dict[str, Any], check: _Checker) -> RowSpec:
     in_paper = bool(item.get("in_paper", True))
     if reported_only and not in_paper:
         raise check.fail("a reported_only row must be in the paper (in_paper: true)", where)
+    released = bool(item.get("released", False))
+    if released and (
+        reported_only
+        or table["stage"] != "eval"
+        or not any(str(o).startswith("released.checkpoint=") for o in item.get("overrides") or ())
+    ):
+        raise check.fail("a released row is run (not reported_only) in an eval table, with a "
+                         "released.checkpoint=PATH override", where)  # fmt: skip
     if reported_only:
         if item.get("overrides"):
             raise check.fail("a reported_only row (a cited method) has no overrides to run", where)
@@ -395,7 +408,7 @@ def _row(item: Mapping, table: dict[str, Any], check: _Checker) -> RowSpec:
     else:
         paper = _paper_values(item, table["datasets"], table["metrics"], check, where)
     return RowSpec(row_id, label, overrides, paper, method, in_paper, reported_only,
-                   check.text(item, "note", where, required=False))  # fmt: skip
+                   check.text(item, "note", where, required=False), released)  # fmt: skip
 
 
 def _unique(ids: list[str], what: str, check: _Checker) -> None:

@@ -282,6 +282,14 @@ def _predict_real_clip(root: Path, name: str, *inputs: str) -> dict[str, np.ndar
         assert (folder / file).stat().st_size > 0
     person = json.loads((folder / "metrics.json").read_text())["people"][name]
     assert person["frames"] == 100 and person["reprojection_px_median"] > 0
+    measures = person["plausibility"]  # meva.export.plausibility, without a 3D reference
+    assert set(measures) == {"bone_cv_median", "bone_cv_max", "bone_std_mm_max",
+                             "ground_penetration_fraction", "ground_penetration_mm_mean",
+                             "foot_contact_fraction", "foot_skate_mm_per_frame",
+                             "accel_mm_per_frame2", "accel_m_per_s2", "lr_swap_fraction",
+                             "lr_pairs"}  # fmt: skip
+    assert measures["lr_pairs"] > 0 and 0 <= measures["lr_swap_fraction"] <= 1
+    assert all(v is not None and np.isfinite(v) for v in measures.values())
     return out
 
 

@@ -32,6 +32,7 @@ from omegaconf import DictConfig
 
 from meva.evaluation.protocol import Protocol
 from meva.export.bvh_export import write_smpl_bvh
+from meva.export.plausibility import plausibility
 from meva.export.prediction import (
     camera_frame_translation,
     orig_camera,
@@ -48,7 +49,14 @@ from meva.training.video_module import predict_sequence, sequence_outputs
 from meva.video.keypoint_features import keypoint_vector
 from meva.video.predict_input import PredictInput, read_predict_input, resample, sample_frames
 
-__all__ = ["model_fps", "predict_person", "prediction_protocol", "run_predict_stage"]
+__all__ = [
+    "image_points",
+    "model_fps",
+    "plausibility_of",
+    "predict_person",
+    "prediction_protocol",
+    "run_predict_stage",
+]
 
 log = logging.getLogger(__name__)
 
@@ -163,15 +171,38 @@ def _arrays(
     }
 
 
+def image_points(inp: PredictInput, kp2d: np.ndarray) -> np.ndarray | None:
+    """The predicted joints ``kp2d`` (T, 14, 2, crop coordinates) in the input's pixels through
+    its boxes; None when the input has no keypoints or boxes."""
+    if inp.keypoints is None or inp.bboxes is None:
+        return None
+    side = np.maximum(inp.bboxes[:, 2], inp.bboxes[:, 3])
+    return inp.bboxes[:, None, :2] + kp2d * side[:, None, None] / 2
+
+
+def plausibility_of(inp: PredictInput, arrays: Mapping[str, Any], kp2d: np.ndarray,
+                    fps: float) -> dict[str, float]:  # fmt: skip
+    """:func:`meva.export.plausibility.plausibility` of one person's outputs (``arrays`` as
+    written to its npz); the left/right agreement against the detections of the frames that were
+    not filled in."""
+    detected = None
+    pixels = image_points(inp, kp2d)
+    if pixels is not None:
+        detected = inp.keypoints.astype(np.float64).copy()
+        detected[inp.filled, :, 2] = 0.0
+    return plausibility(arrays["joints3d"], arrays["joints3d_common14"], arrays["transl"], fps,
+                        pixels, detected)  # fmt: skip
+
+
 def reprojection_error(inp: PredictInput, kp2d: np.ndarray) -> dict[str, float]:
     """Median distance between the predicted common-14 joints projected into the image
     (``kp2d`` (T, 14, 2) crop coordinates through the boxes) and the input's detected keypoints
     (confidence > 0, frames not filled), in pixels and as a fraction of the box side; {} when
     the input has no keypoints."""
-    if inp.keypoints is None or inp.bboxes is None:
+    pixels = image_points(inp, kp2d)
+    if pixels is None:
         return {}
     side = np.maximum(inp.bboxes[:, 2], inp.bboxes[:, 3])
-    pixels = inp.bboxes[:, None, :2] + kp2d * side[:, None, None] / 2
     seen = (inp.keypoints[..., 2] > 0) & ~inp.filled[:, None]
     dist = np.linalg.norm(pixels - inp.keypoints[..., :2], axis=-1)
     if not seen.any():
@@ -241,6 +272,10 @@ def _export_person(
     return files
 
 
+def _shown(value: float | None, pattern: str) -> str:
+    return "n/a" if value is None else pattern.format(value)
+
+
 def _log_person(name: str, summary: Mapping[str, Any]) -> None:
     if "reprojection_px_median" in summary:
         log.info(
@@ -250,6 +285,18 @@ def _log_person(name: str, summary: Mapping[str, Any]) -> None:
             summary["reprojection_px_median"],
             summary["reprojection_box_median"],
         )
+    p = summary.get("plausibility", {})
+    if p:
+        log.info(
+            "%s without a 3D reference: bone length CV median %s (max %s), left/right exchanged "
+            "against the 2D in %s of confident pairs, ground penetration in %s of frames, foot "
+            "skate %s mm/frame in contact, acceleration %s mm/frame²",
+            name, _shown(p["bone_cv_median"], "{:.3f}"), _shown(p["bone_cv_max"], "{:.3f}"),
+            _shown(p.get("lr_swap_fraction"), "{:.1%}"),
+            _shown(p["ground_penetration_fraction"], "{:.1%}"),
+            _shown(p["foot_skate_mm_per_frame"], "{:.1f}"),
+            _shown(p["accel_mm_per_frame2"], "{:.1f}"),
+        )  # fmt: skip
     log.info(
         "%s: %d frames in %.2f s (%.0f frames/s) → %s",
         name,
@@ -298,6 +345,7 @@ def run_predict_stage(
             "filled_frames": int(inp.filled.sum()),
             "files": files,
             **reprojection_error(inp, out["kp2d"].numpy()),
+            "plausibility": plausibility_of(inp, arrays, out["kp2d"].numpy(), inp.fps),
         }
         _log_person(inp.name, people[inp.name])
     if vibe:

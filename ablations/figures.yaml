@@ -51,12 +51,13 @@ figures:
     caption: >-
       As Fig. 4, for MEVA whose motion code starts as the frozen VAE encoder's μ of per-frame
       coarse poses and is then refined until the decoded window's joints fit those poses'
-      (+ablation=code_projection, issue #20): the coarse VME motion follows the trajectory inside
-      each window.
+      (+ablation=code_projection with the projection in training too, G1, issue #20): the coarse
+      VME motion follows the trajectory inside each window.
     test_set: {synthetic: wild, vibe_db: 3dpw}
     seed: 0
     joint: rwrist
     rows:
       - id: meva_code_projection
         label: MEVA, code projected onto the decoder
-        overrides: ["+ablation=code_projection"]
+        # G1, the model this figure was drawn from (the ablation now trains with 0 steps, #29).
+        overrides: ["+ablation=code_projection", "model.code_projection.train_steps=20"]

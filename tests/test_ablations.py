@@ -46,6 +46,7 @@ EXPECTED: dict[str, set[str]] = {
         "model.loss.w_coarse",
         "model.code_projection.steps",
         "model.code_projection.lr",
+        "model.code_projection.train_steps",
     },
     "latent_init": {"model.latent_init"},
 }

@@ -162,8 +162,8 @@ def plan_stages(cfg: DictConfig) -> list[StagePlan]:
 
     With ``released.checkpoint`` (:mod:`meva.released.stage`) a ``released`` stage, hashing the
     files' content (not their names), ``released``, ``body`` and ``model.{name,loss,training}``,
-    takes the place of
-    ``vae`` and ``video``: ``eval`` and ``predict`` read its key instead of the video key.
+    takes the place of ``vae`` and ``video``: ``eval`` and ``predict`` read its key instead of
+    the video key.
     """
     cfg = released_config(cfg)  # a released model's window (its stage checked)
     target = {"all": "eval", "plan": "eval", "predict": "video"}.get(cfg.stage, cfg.stage)

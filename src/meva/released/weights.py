@@ -91,6 +91,12 @@ def _count(state: Mapping[str, torch.Tensor], pattern: str) -> int:
     return n
 
 
+def _mlp_widths(state: Mapping[str, torch.Tensor], mlp: str) -> list[int]:
+    """Output widths of a DLow MLP's consecutive ``{mlp}.affine_layers.{k}`` layers."""
+    pattern = f"{mlp}.affine_layers.{{}}.weight"
+    return [int(state[pattern.format(k)].shape[0]) for k in range(_count(state, pattern))]
+
+
 # ----------------------------------------------------------------------------------------------
 # Sizes from shapes
 # ----------------------------------------------------------------------------------------------
@@ -106,14 +112,8 @@ def vae_arguments(
         )
     pose_dim = _shape(state, f"{p}e_rnn.rnn_f.weight_ih", where)[1]
     enc = 2 * _shape(state, f"{p}e_rnn.rnn_f.weight_hh", where)[1]
-    e_mlp = [
-        _shape(state, f"{p}e_mlp.affine_layers.{k}.weight", where)[0]
-        for k in range(_count(state, f"{p}e_mlp.affine_layers.{{}}.weight"))
-    ]
-    d_mlp = [
-        _shape(state, f"{p}d_mlp.affine_layers.{k}.weight", where)[0]
-        for k in range(_count(state, f"{p}d_mlp.affine_layers.{{}}.weight"))
-    ]
+    e_mlp = _mlp_widths(state, f"{p}e_mlp")
+    d_mlp = _mlp_widths(state, f"{p}d_mlp")
     if not e_mlp or e_mlp != d_mlp:
         raise ValueError(
             f"{where}: expected encoder and decoder MLPs of the same widths (nh_mlp); "
@@ -128,10 +128,7 @@ def vae_arguments(
             f"{pose_dim} + {latent}"
         )
     predicted = f"{p}init_pose_mlp.affine_layers.0.weight" in state
-    init_mlp = [
-        _shape(state, f"{p}init_pose_mlp.affine_layers.{k}.weight", where)[0]
-        for k in range(_count(state, f"{p}init_pose_mlp.affine_layers.{{}}.weight"))
-    ]
+    init_mlp = _mlp_widths(state, f"{p}init_pose_mlp")
     return {
         "pose_dim": pose_dim,
         "window": int(window),

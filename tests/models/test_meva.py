@@ -319,6 +319,33 @@ def test_code_projection_takes_its_training_steps_only_in_training_mode(body) ->
     assert not torch.equal(off.eval().project_code(start, poses), start)
 
 
+def test_code_projection_takes_its_validation_steps_only_while_validating(body) -> None:
+    """validation_steps: the steps of the checkpoint-selection passes (the video stage sets
+    ``validating``); evaluation still takes ``steps``, and training ``train_steps``."""
+    model = _meva(body, motion_code="vae_encoder",
+                  code_projection={"steps": 5, "lr": 0.1, "train_steps": 0,
+                                   "validation_steps": 1})  # fmt: skip
+    one = _meva(body, motion_code="vae_encoder", code_projection={"steps": 1, "lr": 0.1})
+    five = _meva(body, motion_code="vae_encoder", code_projection={"steps": 5, "lr": 0.1})
+    torch.manual_seed(5)
+    start = torch.randn(2, 5)
+    poses = orthonormal_6d(torch.randn(2, W, 144))
+    model.eval(), one.eval(), five.eval()
+    assert not model.validating
+    assert torch.equal(model.project_code(start, poses), five.project_code(start, poses))
+    model.validating = True
+    assert torch.equal(model.project_code(start, poses), one.project_code(start, poses))
+    assert not torch.equal(model.project_code(start, poses), five.project_code(start, poses))
+    model.train()  # training mode wins: train_steps = 0
+    assert torch.equal(model.project_code(start, poses), start)
+    with pytest.raises(ValueError, match="validation_steps=2 needs steps > 0"):
+        _meva(body, motion_code="vae_encoder",
+              code_projection={"steps": 0, "validation_steps": 2})  # fmt: skip
+    with pytest.raises(ValueError, match="validation_steps: expected an int"):
+        _meva(body, motion_code="vae_encoder",
+              code_projection={"steps": 2, "validation_steps": 1.5})  # fmt: skip
+
+
 def test_code_projection_refuses_e_motion_and_bad_settings(body) -> None:
     with pytest.raises(ValueError, match="only a MEVA whose code is the VAE encoder"):
         _meva(body, code_projection={"steps": 5, "lr": 0.1})

@@ -349,3 +349,15 @@ def test_windowed_inference_computes_the_axis_angle_pose_only_when_asked(body) -
         24,
         3,
     )
+
+
+def test_validation_passes_mark_a_meva_as_validating(body) -> None:
+    """The hooks around a validation pass set MEVA.validating (its projection may take
+    validation_steps there) and clear it afterwards; a VIBE has no such flag to set."""
+    model = _meva(body)
+    module = VideoLitModule(model, VideoLoss(), Protocol(window=W, overlap=0, seam="none"))
+    assert not model.validating
+    module.on_validation_epoch_start()
+    assert model.validating
+    module.on_validation_epoch_end()  # no sequences: returns before logging
+    assert not model.validating

@@ -459,3 +459,7 @@ def test_the_recipe_line_names_the_projections_training_steps() -> None:
         "onto the decoder's motion (20 steps, lr 0.1) (not in the paper)")  # fmt: skip
     projected["code_projection"]["train_steps"] = 2
     assert "(20 steps, 2 in training, lr 0.1)" in eval_stage.training_recipe(projected)
+    projected["code_projection"]["validation_steps"] = 0
+    assert "(20 steps, 2 in training, 0 in validation, lr 0.1)" in eval_stage.training_recipe(
+        projected
+    )

@@ -106,8 +106,10 @@ class MEVA(nn.Module):
     ``seqlen`` (the training window, ≤ the VAE's W), ``code_affine`` (a fixed per-dimension
     shift and scale on E_motion's code, :meth:`set_code_affine`; off in the paper),
     ``projection_steps`` and ``projection_lr`` (:meth:`project_code`; 0 steps = off, the
-    ``vae_encoder`` codes only) and ``projection_train_steps`` (the steps while the module is in
-    training mode; None = ``projection_steps``, the same in training and evaluation).
+    ``vae_encoder`` codes only), ``projection_train_steps`` (the steps while the module is in
+    training mode; None = ``projection_steps``, the same in training and evaluation) and
+    ``projection_validation_steps`` (the steps while :attr:`validating` is set, i.e. in the
+    video stage's checkpoint-selection passes; None = ``projection_steps``).
     """
 
     def __init__(
@@ -126,16 +128,21 @@ class MEVA(nn.Module):
         projection_steps: int = 0,
         projection_lr: float = 0.1,
         projection_train_steps: int | None = None,
+        projection_validation_steps: int | None = None,
     ) -> None:
         super().__init__()
         train_steps = projection_steps if projection_train_steps is None else projection_train_steps
-        for key, value in (("steps", projection_steps), ("train_steps", train_steps)):
+        validation_steps = (projection_steps if projection_validation_steps is None
+                            else projection_validation_steps)  # fmt: skip
+        for key, value in (("steps", projection_steps), ("train_steps", train_steps),
+                           ("validation_steps", validation_steps)):  # fmt: skip
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ValueError(f"model.code_projection.{key}: expected an int ≥ 0, got "
                                  f"{value!r}")  # fmt: skip
-        if train_steps and not projection_steps:
-            raise ValueError(f"model.code_projection.train_steps={train_steps} needs steps > 0 "
-                             "(the evaluation's steps; 0 turns the projection off)")  # fmt: skip
+        for key, value in (("train_steps", train_steps), ("validation_steps", validation_steps)):
+            if value and not projection_steps:
+                raise ValueError(f"model.code_projection.{key}={value} needs steps > 0 (the "
+                                 "evaluation's steps; 0 turns the projection off)")  # fmt: skip
         if projection_steps and coarse_regressor is None:
             raise ValueError("model.code_projection: only a MEVA whose code is the VAE "
                              "encoder's μ of coarse poses (model.motion_code=vae_encoder or "
@@ -187,6 +194,10 @@ class MEVA(nn.Module):
         self.tune_encoder = bool(tune_encoder)
         self.projection_steps = projection_steps
         self.projection_train_steps = train_steps
+        self.projection_validation_steps = validation_steps
+        # Set by the video stage around its validation passes (checkpoint selection), so the
+        # projection can take fewer steps there than in evaluation; not a module mode of torch.
+        self.validating = False
         self.projection_lr = float(projection_lr)
         self.vae = vae
         self.regressor = regressor
@@ -317,13 +328,17 @@ class MEVA(nn.Module):
 
     def project_code(self, z: torch.Tensor, pose_6d: torch.Tensor) -> torch.Tensor:
         """Codes z (N, latent) refined so the decoder's motion fits ``pose_6d`` (N, T, 144):
-        ``projection_steps`` Adam steps (``projection_train_steps`` in training mode; lr
-        ``projection_lr``) from z on the mean squared error between the decoded and the given
-        poses' pelvis-centred common-14 joints (mean shape). The steps differentiate with
-        respect to the code only (never a parameter), in training and under no-grad or inference
-        mode alike. The result is straight-through: its value is the refined code, its gradient
-        reaches z unchanged (so the coarse regressor still learns through the VME)."""
-        steps = self.projection_train_steps if self.training else self.projection_steps
+        ``projection_steps`` Adam steps (``projection_train_steps`` in training mode,
+        ``projection_validation_steps`` while :attr:`validating`; lr ``projection_lr``) from z
+        on the mean squared error between the decoded and the given poses' pelvis-centred
+        common-14 joints (mean shape). The steps differentiate with respect to the code only
+        (never a parameter), in training and under no-grad or inference mode alike. The result
+        is straight-through: its value is the refined code, its gradient reaches z unchanged
+        (so the coarse regressor still learns through the VME)."""
+        if self.training:
+            steps = self.projection_train_steps
+        else:
+            steps = self.projection_validation_steps if self.validating else self.projection_steps
         if steps == 0:
             return z
         frames = pose_6d.shape[1]
@@ -401,13 +416,15 @@ def build_meva(
     arguments), ``motion_encoder`` (E_motion's), ``regressor`` (the IterativeRegressor's, also
     the coarse regressor's with ``motion_code="vae_encoder"``, where E_motion is not built); the
     sizes that follow from the data and the VAE (feature size, latent size) are filled in here;
-    ``code_projection`` (``{steps, lr, train_steps}``, None = off) is :meth:`MEVA.project_code`'s.
+    ``code_projection`` (``{steps, lr, train_steps, validation_steps}``, None = off) is
+    :meth:`MEVA.project_code`'s.
     An unknown key in a block raises a TypeError naming it."""
     projection = dict(code_projection or {})
-    unknown = sorted(set(projection) - {"steps", "lr", "train_steps"})
+    known = ("lr", "steps", "train_steps", "validation_steps")
+    unknown = sorted(set(projection) - set(known))
     if unknown:
         raise TypeError(f"model.code_projection: unexpected key(s) {unknown}; it takes "
-                        "['lr', 'steps', 'train_steps']")  # fmt: skip
+                        f"{list(known)}")  # fmt: skip
     if motion_code not in MOTION_CODES:
         raise ValueError(f"model.motion_code: expected one of {MOTION_CODES}, got {motion_code!r}")
     ste = (
@@ -431,4 +448,5 @@ def build_meva(
                 tune_encoder=motion_code == "vae_encoder_tuned",
                 projection_steps=projection.get("steps", 0),
                 projection_lr=projection.get("lr", 0.1),
-                projection_train_steps=projection.get("train_steps"))  # fmt: skip
+                projection_train_steps=projection.get("train_steps"),
+                projection_validation_steps=projection.get("validation_steps"))  # fmt: skip

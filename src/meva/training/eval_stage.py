@@ -345,8 +345,11 @@ def training_recipe(model_cfg: Mapping[str, Any]) -> str:
                       f"w_coarse={float(loss.get('w_coarse', 0.0)):g}")  # fmt: skip
         projection = model_cfg.get("code_projection") or {}
         if int(projection.get("steps", 0)) > 0:
-            train_steps = projection.get("train_steps")
-            trained = "" if train_steps is None else f", {int(train_steps)} in training"
+            trained = "".join(
+                f", {int(projection[key])} in {phase}"
+                for key, phase in (("train_steps", "training"), ("validation_steps", "validation"))
+                if projection.get(key) is not None
+            )
             extras.append(
                 f"code projected onto the decoder's motion ({int(projection['steps'])} steps"
                 f"{trained}, lr {float(projection.get('lr', 0.1)):g})"

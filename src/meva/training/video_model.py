@@ -103,8 +103,9 @@ LATENT_INITS = ("none", "vae_mu")
 # model.motion_code (absent = "e_motion", the paper): "vae_encoder" reads the motion code as the
 # frozen VAE encoder's μ of per-frame coarse poses, "vae_encoder_tuned" the same with the encoder
 # trained on (meva.models.meva; issue #20). model.code_projection (absent = off): {steps, lr,
-# train_steps} of MEVA.project_code, which refines that μ until the decoded joints fit the coarse
-# poses' joints (train_steps: the steps in training mode; absent = steps).
+# train_steps, validation_steps} of MEVA.project_code, which refines that μ until the decoded
+# joints fit the coarse poses' joints (train_steps: the steps in training mode, validation_steps:
+# in the video stage's checkpoint-selection passes; each absent = steps).
 TRAINING_KEYS = frozenset({
     "lr", "weight_decay", "batch_size", "iters_per_epoch", "epochs", "lr_patience", "lr_factor",
     "grad_clip_norm", "num_workers", "eval_chunk_size", "val_every_n_epochs", "disc_lr",

@@ -53,6 +53,7 @@ from meva.evaluation.protocol import EvalSequence, Protocol, evaluate
 from meva.evaluation.windows import run_windowed
 from meva.geometry.body import BodyModel
 from meva.geometry.rotations import rot6d_to_rotmat, rotmat_to_aa
+from meva.models.meva import MEVA
 from meva.models.projection import parameter_outputs
 from meva.precision import full_precision, inference_precision
 from meva.training.lightning_hooks import TrainingHooks
@@ -426,6 +427,13 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
     # ------------------------------------------------------------------ validation
     def on_validation_epoch_start(self) -> None:
         self._val_sequences = []
+        self._set_validating(True)
+
+    def _set_validating(self, value: bool) -> None:
+        """Tell a MEVA that its passes now select the checkpoint (its code projection may take
+        ``model.code_projection.validation_steps`` there instead of the evaluation's steps)."""
+        if isinstance(self.model, MEVA):
+            self.model.validating = value
 
     def validation_step(self, batch: Mapping[str, Any], batch_idx: int) -> None:
         p = self.protocol
@@ -442,6 +450,7 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         )
 
     def on_validation_epoch_end(self) -> None:
+        self._set_validating(False)
         if not self._val_sequences:
             return
         result = evaluate(self._val_sequences, self.protocol)

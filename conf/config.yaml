@@ -34,6 +34,13 @@ released:
   window: null
 # Recompute a stage even if its artifact exists in the run store.
 force: false
+# The results ledger (docs/report.md, "Results ledger"). With ledger_dir set (a folder; relative
+# to paths.root_dir), every stage this run computes writes its own record there; `python
+# src/report.py run_missing=true` sets it to reports/ledger. force_stale (with ledger_dir)
+# recomputes each stage whose latest record there is stale (its source changed since it ran),
+# and every stage after it.
+ledger_dir: null
+force_stale: false
 task_name: run
 tags: []
 

@@ -7,7 +7,13 @@ and ``reports/README.md``. Options (``key=value``; anything else is a config ove
 e.g. ``trainer=ci`` or ``paths.runs_dir=/data/runs``; ``hydra/...`` and ``hydra.`` overrides go
 to the multiruns of ``run_missing`` only, e.g. ``hydra/launcher=local_parallel``):
 
-- ``run_missing=true``: first run every missing row through ``python src/run.py -m``;
+- ``run_missing=true``: first run every missing row through ``python src/run.py -m``; each
+  stage it computes writes its record into the results ledger ``reports/ledger/``;
+- ``rerun_stale=true``: first recompute every row whose ledger record is stale (its source
+  changed since it ran; the pages mark such rows ``stale``), recording it anew;
+- ``verify=KEY``: recompute the recorded run ``KEY`` from scratch in a scratch run store, compare
+  its metrics with the record's, write the outcome beside the record, and build nothing (exit 1
+  when it does not reproduce); give the experiment and overrides the report was built with;
 - ``experiment=quickstart``: the size preset (``paper`` for the paper's sizes);
 - ``seeds=first|all|0,1,2``: each spec's first seed (default), all its seeds, or these;
 - ``tables=a,b|all|none``, ``figures=a,b|all|none``: what to build (default: all, and the
@@ -17,8 +23,10 @@ to the multiruns of ``run_missing`` only, e.g. ``hydra/launcher=local_parallel``
 - ``rows=a,b``: the rows ``run_missing`` may run; ``in_process=true``: run them in this process;
 - ``out_dir=PATH``: where to write (default ``reports/``).
 
-Exit status 0 when every spec is sound and every run started here finished, 1 otherwise (the
-tables are written either way, saying what is missing or wrong), 2 for a bad command line.
+Each row is read from the run store first and from the ledger second, so a fresh clone without
+a run store rebuilds the committed pages from the ledger. Exit status 0 when every spec is sound
+and every run started here finished, 1 otherwise (the tables are written either way, saying what
+is missing or wrong), 2 for a bad command line.
 """
 
 from __future__ import annotations
@@ -34,11 +42,15 @@ from meva.third_party_notices import silence_third_party_notices
 silence_third_party_notices()
 
 from meva.report import ReportSettings, generate  # noqa: E402
+from meva.report.verify import verify  # noqa: E402
 
 log = logging.getLogger("report")
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 _BOOLS = {"true": True, "false": False}
+# Options that only decide what runs first: a page shows the command without them, so the page a
+# build writes is the page a later `python src/report.py` rebuilds from the ledger.
+_RUN_ONLY = ("run_missing", "rerun_stale", "in_process")
 
 
 def _names(value: str) -> tuple[str, ...] | None:
@@ -61,15 +73,29 @@ def _seeds(value: str) -> str | tuple[int, ...]:
 
 def parse(argv: list[str]) -> ReportSettings:
     """The settings of a command line (``ValueError`` for a malformed one)."""
+    settings, _ = parse_command(argv)
+    return settings
+
+
+def parse_command(argv: list[str]) -> tuple[ReportSettings, str | None]:
+    """The settings of a command line and its ``verify=KEY`` (None without one)."""
     options: dict = {}
-    overrides, launcher = [], []
+    overrides, launcher, shown = [], [], []
+    verify_key = None
     for word in argv:
         key, sep, value = word.partition("=")
         if not sep or not key:
             raise ValueError(f"{word!r}: expected key=value (python src/report.py --help)")
         if key.startswith(("hydra/", "hydra.", "+hydra.")):
             launcher.append(word)
-        elif key in ("run_missing", "in_process"):
+            continue
+        if key not in _RUN_ONLY and key != "verify":
+            shown.append(word)
+        if key == "verify":
+            if not value:
+                raise ValueError("verify=: expected a stage key such as eval-4513a1ad4173b09c")
+            verify_key = value
+        elif key in ("run_missing", "in_process", "rerun_stale"):
             if value.lower() not in _BOOLS:
                 raise ValueError(f"{key}={value}: expected true or false")
             options[key] = _BOOLS[value.lower()]
@@ -85,9 +111,10 @@ def parse(argv: list[str]) -> ReportSettings:
             options[key] = value
         else:
             overrides.append(word)
-    command = " ".join(shlex.quote(w) for w in ["python", "src/report.py", *argv])
-    return ReportSettings(root=PROJECT_ROOT, overrides=tuple(overrides), launcher=tuple(launcher),
-                          command=command, **options)  # fmt: skip
+    command = " ".join(shlex.quote(w) for w in ["python", "src/report.py", *shown])
+    settings = ReportSettings(root=PROJECT_ROOT, overrides=tuple(overrides),
+                              launcher=tuple(launcher), command=command, **options)  # fmt: skip
+    return settings, verify_key
 
 
 def main(argv: list[str]) -> int:
@@ -98,7 +125,9 @@ def main(argv: list[str]) -> int:
     logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s][%(levelname)s] "
                         "%(message)s")  # fmt: skip
     try:
-        settings = parse(argv)
+        settings, verify_key = parse_command(argv)
+        if verify_key is not None:
+            return 0 if verify(settings, verify_key).reproduced else 1
         summary = generate(settings)
     except (ValueError, FileNotFoundError) as error:
         log.error("%s", error)

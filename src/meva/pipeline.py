@@ -311,21 +311,28 @@ def run(cfg: DictConfig) -> float | None:
         return run_predict(cfg, store, plans)
     done: dict[str, Any] = {}
     statuses = {p.stage: store.artifact(p.stage, p.key).status for p in plans}
-    first = _needed(plans, statuses, bool(cfg.force))
+    ledger = _ledger_dir(cfg)
+    stale = _stale_stages(ledger, plans) if ledger is not None and cfg.get("force_stale") else set()
+    first = _needed(plans, statuses, bool(cfg.force) or bool(stale))  # stale: load upstreams
     for p in plans[:first]:
         log.info("%s %s: not needed (a later stage is done)", p.stage, p.key)
     plans = plans[first:]
+    forced = bool(cfg.force)
     for p in plans:
         # Built only when the stage computes: a reused stage needs no upstream artifacts.
         def compute(artifact: Any, resume: bool, p: StagePlan = p) -> dict:
             return _stage_fn(cfg, p, done)(artifact, resume)
 
         log.info("── %s %s: %s", p.stage, p.key, stage_purpose(cfg, p.stage))
+        forced = forced or p.stage in stale  # a stale stage, and every stage after it
+        source = None if ledger is None else _source_fingerprint(p.stage)  # the code that runs
         started = time.perf_counter()
-        result = run_stage(store, p.stage, p.key, p.config, compute, force=bool(cfg.force),
+        result = run_stage(store, p.stage, p.key, p.config, compute, force=forced,
                            upstream=p.upstream)  # fmt: skip
         log.info("── %s %s: %s in %.0f s wall", p.stage, p.key, result.outcome.value,
                  time.perf_counter() - started)  # fmt: skip
+        if source is not None and result.outcome is not Outcome.REUSED:
+            _record(ledger, result.artifact, source)
         done[p.stage] = result
     last = done[plans[-1].stage]
     table = last.artifact.file("metrics.md")
@@ -336,6 +343,45 @@ def run(cfg: DictConfig) -> float | None:
              plans[-1].config["precision"])  # fmt: skip
     value = last.metrics.get("optimized_metric")
     return None if value is None else float(value)
+
+
+def _ledger_dir(cfg: DictConfig) -> Path | None:
+    """``cfg.ledger_dir`` (relative to ``paths.root_dir``), or None: no records."""
+    folder = cfg.get("ledger_dir")
+    if folder is None:
+        return None
+    folder = Path(str(folder))
+    return folder if folder.is_absolute() else Path(str(cfg.paths.root_dir)) / folder
+
+
+def _source_fingerprint(stage: str) -> dict[str, str]:
+    from meva.report.staleness import source_fingerprint
+
+    return source_fingerprint(stage)
+
+
+def _stale_stages(ledger: Path, plans: list[StagePlan]) -> set[str]:
+    """The stages whose latest ledger record is stale (``force_stale``), each logged."""
+    from meva.report.ledger import Ledger
+
+    records = Ledger(ledger)
+    stale = set()
+    for p in plans:
+        changed = records.stale([(p.stage, p.key)])
+        if changed:
+            log.info("%s %s is stale <force_stale=true>: %s changed since its record; "
+                     "recomputing it", p.stage, p.key, ", ".join(changed))  # fmt: skip
+            stale.add(p.stage)
+    return stale
+
+
+def _record(ledger: Path, artifact: Any, source: dict[str, str]) -> None:
+    """The ledger record of a stage this run computed (``ledger_dir``)."""
+    from meva.report.ledger import write_record
+
+    path = write_record(ledger, artifact, source)
+    log.info("%s %s recorded in the ledger <ledger_dir=%s>: %s", artifact.stage, artifact.key,
+             ledger, path.name)  # fmt: skip
 
 
 def run_predict(cfg: DictConfig, store: RunStore, plans: list[StagePlan]) -> None:

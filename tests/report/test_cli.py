@@ -27,7 +27,9 @@ def test_options_overrides_and_launcher_are_told_apart() -> None:
     assert settings.overrides == ("trainer=ci", "paths.runs_dir=/data/runs")
     assert settings.launcher == ("hydra/launcher=local_parallel", "hydra.launcher.n_jobs=4")
     assert settings.out_dir == ROOT / "build" / "reports" and settings.root == ROOT
-    assert settings.command.startswith("python src/report.py run_missing=true experiment=paper")
+    # The page's command leaves out what only decides what runs first (and the launcher).
+    assert settings.command.startswith("python src/report.py experiment=paper seeds=0,2")
+    assert "hydra" not in settings.command and "run_missing" not in settings.command
     defaults = report_cli.parse([])
     assert (defaults.seeds, defaults.experiment, defaults.tables, defaults.figures) == (
         "first", "quickstart", None, None)  # fmt: skip

@@ -7,7 +7,10 @@ Modules, one concern each: :mod:`~.specs` (the table and figure specs in ``ablat
 Markdown and CSV), :mod:`~.claims` (the paper's claims in ``ablations/claims.yaml``),
 :mod:`~.verdicts` (each claim judged by one rule), :mod:`~.claims_page` (``reports/claims.md``
 and CSV), :mod:`~.figures` (the paper's figures from eval artifacts), :mod:`~.index`
-(``reports/README.md``), :mod:`~.generate` (all of it, end to end). See ``docs/report.md``.
+(``reports/README.md``), :mod:`~.ledger` (the results ledger: one record per stage run),
+:mod:`~.staleness` (a stage's source fingerprint), :mod:`~.verify` (recompute a record and
+compare), :mod:`~.figure_arrays` (what the figures read), :mod:`~.generate` (all of it, end to
+end). See ``docs/report.md``.
 """
 
 from meva.report.generate import ReportSettings, ReportSummary, generate

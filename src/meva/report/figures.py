@@ -31,6 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from meva.report.compose import RowIssue
+from meva.report.figure_arrays import (
+    COARSE_FINE_FILE,
+    COARSE_FINE_PARTS,
+    PER_FRAME_FILE,
+    longest_sequence,
+)
 from meva.report.results import RunResult
 from meva.report.specs import FigureSpec
 
@@ -38,11 +44,6 @@ __all__ = ["COARSE_FINE_FILE", "PER_FRAME_FILE", "FigureOutcome", "build_figure"
            "plot_coarse_vs_fine"]  # fmt: skip
 
 log = logging.getLogger(__name__)
-
-# The names meva.training.eval_stage writes (not imported from there: it loads Lightning).
-PER_FRAME_FILE = "per_frame.npz"
-COARSE_FINE_FILE = "coarse_fine.npz"
-_COARSE_FINE_PARTS = ("gt_joints", "vme_joints", "mrr_joints")
 
 
 @dataclass(frozen=True)
@@ -65,9 +66,14 @@ class _UnavailableError(Exception):
 
 
 def _load_npz(result: RunResult, name: str) -> dict[str, np.ndarray]:
+    """The arrays of ``name`` from the run's eval artifact, or from its ledger record (which
+    holds just the arrays a figure reads)."""
+    recorded = None if result.record is None else result.record.arrays(name)
+    if recorded is not None:
+        return recorded
     artifact_path = result.plan.runs_dir / "eval" / result.plan.key
     path = artifact_path / name
-    if not path.is_file():
+    if result.record is not None or not path.is_file():
         other = (" (or its model is not MEVA: only MEVA has a coarse VME motion)"
                  if name == COARSE_FINE_FILE else "")  # fmt: skip
         raise _UnavailableError(
@@ -95,6 +101,8 @@ def _sequences(arrays: Mapping[str, np.ndarray], test_set: str, part: str) -> di
 def _eval_config(result: RunResult) -> Mapping:
     from meva.store import RunStore
 
+    if result.record is not None:
+        return result.record.read_config()["config"]["eval"]
     document = RunStore(result.plan.runs_dir).artifact("eval", result.plan.key).read_config()
     return document["config"]["eval"]
 
@@ -115,7 +123,7 @@ def _accel_over_time(spec: FigureSpec, results: Sequence[RunResult], path: Path)
     common = set.intersection(*(set(c) for c in per_row))
     if not common:
         raise _UnavailableError(f"the rows' {PER_FRAME_FILE} files share no {test_set} sequence")
-    name = max(sorted(common), key=lambda s: per_row[0][s].size)
+    name = longest_sequence({s: per_row[0][s] for s in common})
     eval_cfg = _eval_config(results[0])
     frames = per_row[0][name].size + 2
     seams = Protocol.from_mapping(eval_cfg).plan(frames).seams
@@ -189,16 +197,16 @@ def _coarse_vs_fine(spec: FigureSpec, results: Sequence[RunResult], path: Path) 
     result = results[0]
     test_set = _test_set(spec, result)
     arrays = _load_npz(result, COARSE_FINE_FILE)
-    parts = {p: _sequences(arrays, test_set, p) for p in _COARSE_FINE_PARTS}
+    parts = {p: _sequences(arrays, test_set, p) for p in COARSE_FINE_PARTS}
     common = set.intersection(*(set(v) for v in parts.values()))
     if not common:
         raise _UnavailableError(
             f"{COARSE_FINE_FILE} of {result.plan.key} has no {test_set} sequence with all of "
-            f"{list(_COARSE_FINE_PARTS)}"
+            f"{list(COARSE_FINE_PARTS)}"
         )
-    name = max(sorted(common), key=lambda s: parts["gt_joints"][s].shape[0])
+    name = longest_sequence({s: parts["gt_joints"][s] for s in common})
     fps = float(_eval_config(result).get("fps", 30.0))
-    return plot_coarse_vs_fine(*(parts[p][name] for p in _COARSE_FINE_PARTS),
+    return plot_coarse_vs_fine(*(parts[p][name] for p in COARSE_FINE_PARTS),
                                COMMON14_NAMES.index(joint_name), path, fps,
                                f"{spec.title}\n{name}", joint_name)  # fmt: skip
 

@@ -1,11 +1,13 @@
 """The report end to end: read the specs, plan every row, look it up, run what is missing, write
 the tables, judge the claims.
 
-:func:`generate` is what ``python src/report.py`` does. It never stops at a bad spec or a failed
-run: a spec that cannot be read gets a page saying why, a row that cannot be composed or whose
-run failed is marked in its table with the reason, and the summary's ``ok`` is false. The claims
-(``ablations/claims.yaml``) are judged on the tables built here; asking for a claim builds the
-tables it reads.
+:func:`generate` is what ``python src/report.py`` does. Each row is read from the run store
+first and from the results ledger (``<out_dir>/ledger/``, :mod:`meva.report.ledger`) second;
+``run_missing`` and ``rerun_stale`` runs record themselves there. It never stops at a bad spec
+or a failed run: a spec that cannot be read gets a page saying why, a row that cannot be composed
+or whose run failed is marked in its table with the reason, and the summary's ``ok`` is false.
+The claims (``ablations/claims.yaml``) are judged on the tables built here; asking for a claim
+builds the tables it reads.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from meva.report.claims_page import write_claims
 from meva.report.compose import RowComposer, RowIssue, RunPlan
 from meva.report.figures import FigureOutcome, build_figure
 from meva.report.index import write_error_page, write_index
+from meva.report.ledger import LEDGER_DIR, Ledger
 from meva.report.results import RunResult, lookup
 from meva.report.runner import group_plans, missing_plans, run_groups, run_in_process
 from meva.report.specs import (
@@ -38,9 +41,8 @@ from meva.report.specs import (
 )
 from meva.report.tables import Table, TableContext, build_table, write_table
 from meva.report.verdicts import ClaimVerdict, judge_claims
-from meva.store.provenance import git_state
 
-__all__ = ["ReportSettings", "ReportSummary", "generate"]
+__all__ = ["ReportSettings", "ReportSummary", "generate", "plan_every_row", "settings_out"]
 
 log = logging.getLogger(__name__)
 
@@ -58,6 +60,8 @@ class ReportSettings:
     ``rows``: row ids ``run_missing`` may run (None: all; tables always show every row).
     ``claims``: ``"auto"`` (every claim when every table is built, else none), ``"all"``, or
     claim ids (empty: none); the tables a chosen claim reads are built with the others.
+    ``rerun_stale``: recompute every done run whose ledger record is stale (``force_stale``).
+    ``source_dir``: the ``src/`` staleness is judged against (None: this checkout's).
     """
 
     root: Path
@@ -66,6 +70,7 @@ class ReportSettings:
     overrides: tuple[str, ...] = ()
     launcher: tuple[str, ...] = ()
     run_missing: bool = False
+    rerun_stale: bool = False
     in_process: bool = False
     tables: tuple[str, ...] | None = None
     rows: tuple[str, ...] | None = None
@@ -74,6 +79,7 @@ class ReportSettings:
     specs_dir: Path | None = None
     out_dir: Path | None = None
     command: str = "python src/report.py"
+    source_dir: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -231,28 +237,53 @@ def _plan_figure(spec: FigureSpec, composer: RowComposer) -> list[RunPlan | RowI
             for row in spec.rows]  # fmt: skip
 
 
-def _lookup_all(planned: Sequence[RunPlan | RowIssue]) -> list[RunResult | RowIssue]:
-    return [lookup(p) if isinstance(p, RunPlan) else p for p in planned]
+def _lookup_all(
+    planned: Sequence[RunPlan | RowIssue], ledger: Ledger | None = None
+) -> list[RunResult | RowIssue]:
+    return [lookup(p, ledger) if isinstance(p, RunPlan) else p for p in planned]
 
 
-def _run(settings: ReportSettings, results: Sequence[RunResult]) -> tuple[list[str], float]:
-    """Run the missing plans (restricted to ``settings.rows``); returns errors and seconds."""
+def _stale_plans(results: Sequence[RunResult]) -> list[RunPlan]:
+    """The done runs whose ledger records are stale, once per key."""
+    chosen: dict[str, RunPlan] = {}
+    for result in results:
+        if result.done and result.stale:
+            chosen.setdefault(result.plan.key, result.plan)
+    return list(chosen.values())
+
+
+def _start(settings: ReportSettings, plans: Sequence[RunPlan], extra: dict[str, object],
+           what: str) -> list[str]:  # fmt: skip
+    """Run ``plans`` with the config overrides ``extra``; returns the errors."""
+    if settings.in_process:
+        return [f"{k}: {e}" for k, e in run_in_process(plans, extra).items() if e]
+    groups = group_plans(plans)
+    log.info("%s: %d runs in %d multirun(s)", what, len(plans), len(groups))
+    words = tuple(f"{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in extra.items())
+    outcomes = run_groups(groups, settings.root, (*settings.launcher, *words))
+    return [f"`{o.group.command}` exited with {o.returncode}" for o in outcomes
+            if o.returncode != 0]  # fmt: skip
+
+
+def _run(
+    settings: ReportSettings, results: Sequence[RunResult], ledger_dir: Path
+) -> tuple[list[str], float]:
+    """Run the missing plans (``run_missing``) and recompute the stale ones (``rerun_stale``),
+    restricted to ``settings.rows``, each recording itself in ``ledger_dir``; returns errors
+    and seconds."""
     wanted = [r for r in results if settings.rows is None or r.plan.row_id in settings.rows]
-    plans = missing_plans(wanted)
-    if not plans:
-        log.info("run_missing: nothing to run")
+    missing = missing_plans(wanted) if settings.run_missing else []
+    stale = _stale_plans(wanted) if settings.rerun_stale else []
+    if not missing and not stale:
+        log.info("run_missing / rerun_stale: nothing to run")
         return [], 0.0
     started = time.perf_counter()
-    if settings.in_process:
-        errors = [f"{k}: {e}" for k, e in run_in_process(plans).items() if e]
-    else:
-        groups = group_plans(plans)
-        log.info("run_missing: %d runs in %d multirun(s)", len(plans), len(groups))
-        outcomes = run_groups(groups, settings.root, settings.launcher)
-        errors = [f"`{o.group.command}` exited with {o.returncode}" for o in outcomes
-                  if o.returncode != 0]  # fmt: skip
+    record = {"ledger_dir": str(Path(ledger_dir).resolve())}
+    errors = _start(settings, missing, record, "run_missing") if missing else []
+    if stale:
+        errors += _start(settings, stale, {**record, "force_stale": True}, "rerun_stale")
     seconds = time.perf_counter() - started
-    log.info("run_missing: %d runs took %.1f min", len(plans), seconds / 60)
+    log.info("%d runs took %.1f min", len(missing) + len(stale), seconds / 60)
     return errors, seconds
 
 
@@ -261,11 +292,11 @@ def _relative(path: Path, root: Path) -> str:
     return path.relative_to(root).as_posix() if path.is_relative_to(root) else str(path)
 
 
-def _context(settings: ReportSettings, runs: Runs, runs_dir: str, commit: str) -> TableContext:
+def _context(settings: ReportSettings, runs: Runs, runs_dir: str) -> TableContext:
     results = [r for entries in runs.values() for r in entries if isinstance(r, RunResult)]
     commands = tuple(g.command for g in group_plans(missing_plans(results)))
-    return TableContext(settings.experiment, settings.overrides, runs_dir, commit,
-                        settings.command, commands)  # fmt: skip
+    return TableContext(settings.experiment, settings.overrides, runs_dir, settings.command,
+                        commands)  # fmt: skip
 
 
 def _corpus(planned: Sequence[RunPlan | RowIssue]) -> str:
@@ -306,11 +337,33 @@ def _table_facts(spec: TableSpec, runs: Runs) -> dict[str, dict[str, str]]:
     return facts
 
 
+def plan_every_row(settings: ReportSettings) -> list[RunPlan]:
+    """The plan of every row of every readable table spec and figure, at ``settings.seeds``
+    (nothing written; rows that cannot be planned are left out)."""
+    root = Path(settings.root).resolve()
+    specs_dir = Path(settings.specs_dir or root / "ablations")
+    composer = RowComposer(root, settings.experiment, settings.overrides)
+    specs = [s for s in _read_specs(table_spec_paths(specs_dir)).values()
+             if isinstance(s, TableSpec)]  # fmt: skip
+    plans = [p for s in specs for ps in _plan_table(s, composer, _seeds(s.seeds, settings.seeds))
+             .values() for p in ps]  # fmt: skip
+    if (specs_dir / FIGURES_FILE).is_file():
+        try:
+            figures = load_figure_specs(specs_dir / FIGURES_FILE)
+        except SpecError:
+            figures = []
+        plans += [p for f in figures for p in _plan_figure(f, composer)]
+    return [p for p in plans if isinstance(p, RunPlan)]
+
+
 def generate(settings: ReportSettings) -> ReportSummary:
-    """Build (and with ``run_missing``, first complete) the tables and figures; write them."""
+    """Build (and with ``run_missing`` / ``rerun_stale``, first complete or recompute) the tables
+    and figures; write them."""
     root = Path(settings.root).resolve()
     specs_dir = Path(settings.specs_dir or root / "ablations")
     out_dir = settings_out(settings)
+    ledger_dir = out_dir / LEDGER_DIR
+    ledger = Ledger(ledger_dir, settings.source_dir)
     composer = RowComposer(root, settings.experiment, settings.overrides)
     specs = _read_specs(table_spec_paths(specs_dir))
     claims, spec_errors = _load_claims(settings, specs_dir, specs)
@@ -325,27 +378,27 @@ def generate(settings: ReportSettings) -> ReportSummary:
     every += [p for ps in figure_plans.values() for p in ps]
     run_errors: list[str] = []
     run_seconds = 0.0
-    if settings.run_missing:
-        found = [r for r in _lookup_all(every) if isinstance(r, RunResult)]
-        run_errors, run_seconds = _run(settings, found)
-    commit_state = git_state(root)
-    commit = f"{commit_state['commit'][:12]}{' (dirty)' if commit_state['dirty'] else ''}"
+    if settings.run_missing or settings.rerun_stale:
+        found = [r for r in _lookup_all(every, ledger) if isinstance(r, RunResult)]
+        run_errors, run_seconds = _run(settings, found, ledger_dir)
+        ledger = Ledger(ledger_dir, settings.source_dir)  # the runs' new records
     runs_dir = next((_relative(p.runs_dir, root) for p in every if isinstance(p, RunPlan)), "?")
     tables, written = [], []
     for spec in table_specs:
-        runs = {row_id: _lookup_all(ps) for row_id, ps in planned[spec.name].items()}
+        runs = {row_id: _lookup_all(ps, ledger) for row_id, ps in planned[spec.name].items()}
         table = build_table(spec, runs, _table_facts(spec, runs))
-        written += write_table(table, _context(settings, runs, runs_dir, commit), out_dir)
+        written += write_table(table, _context(settings, runs, runs_dir), out_dir)
         tables.append(table)
         for problem in table.problems:
             log.warning("%s: %s", spec.name, problem)
     verdicts: tuple[ClaimVerdict, ...] = ()
     if claims:
         verdicts = _judge(claims, tables, planned)
-        context = TableContext(settings.experiment, settings.overrides, runs_dir, commit,
+        context = TableContext(settings.experiment, settings.overrides, runs_dir,
                                settings.command)  # fmt: skip
         written += write_claims(verdicts, context, out_dir)
-    figures = [build_figure(f, _lookup_all(figure_plans[f.id]), out_dir) for f in figure_specs]
+    figures = [build_figure(f, _lookup_all(figure_plans[f.id], ledger), out_dir)
+               for f in figure_specs]  # fmt: skip
     for outcome in figures:
         if not outcome.available:
             log.warning("figure %s not available: %s", outcome.spec.id, outcome.reason)
@@ -355,7 +408,7 @@ def generate(settings: ReportSettings) -> ReportSummary:
             if isinstance(settings.seeds, str)
             else ",".join(map(str, settings.seeds))
         )
-        written.append(write_index(out_dir, tables, figures, spec_errors, commit, runs_dir,
+        written.append(write_index(out_dir, tables, figures, spec_errors, runs_dir,
                                    f"experiment={settings.experiment}, seeds={seeds}",
                                    settings.command, verdicts))  # fmt: skip
     return ReportSummary(tuple(tables), tuple(figures), tuple(spec_errors), tuple(run_errors),

@@ -77,7 +77,7 @@ def _calibration_lines(out_dir: Path) -> list[str]:
 
 def write_index(
     out_dir: Path, tables: Sequence[Table], figures: Sequence[FigureOutcome],
-    spec_errors: Sequence[str], commit: str, runs_dir: str, setup: str, command: str,
+    spec_errors: Sequence[str], runs_dir: str, setup: str, command: str,
     claims: Sequence[ClaimVerdict] = (),
 ) -> Path:  # fmt: skip
     """Write ``<out_dir>/README.md``; returns its path."""
@@ -90,7 +90,8 @@ def write_index(
         "`python src/report.py run_missing=true` first runs every row that is missing. "
         "See docs/report.md.",
         "",
-        f"Built with `{command}` ({setup}) at commit {commit}, from the run store `{runs_dir}`.",
+        f"Built with `{command}` ({setup}) from the run store `{runs_dir}`, else the results "
+        "ledger `ledger/`; each run's commit is on its table's page.",
         "",
         *_calibration_lines(out_dir),
         "| table | files | status |",

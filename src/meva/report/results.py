@@ -11,6 +11,12 @@
 - ``broken``: done once, but files changed or went missing (``force=true`` recomputes);
 - ``unreadable``: done, but ``metrics.json`` cannot be read.
 
+The run store comes first; a run that is not done there is read from its latest ledger record
+(:class:`~meva.report.ledger.Ledger`) when there is one, as ``done``. Either way a done run
+carries what the ledger says about it: ``stale`` (the source files changed since the records of
+its stages ran) and ``not_reproduced`` (failed verifications of those records), so a page reads
+the same from the store as from the ledger alone.
+
 :func:`metric_value` reads one number out of a stage's metrics, by the layout each stage writes
 (``vae``: ``splits.<split>.<method>.<metric>``; ``eval``: ``test.<test set>.<metric>``).
 """
@@ -23,6 +29,7 @@ from typing import Any
 
 from meva.report.compose import RunPlan
 from meva.report.failures import read_failure
+from meva.report.ledger import Ledger, LedgerRecord
 from meva.store import LockTimeoutError, RunStore, Status
 
 __all__ = ["STATES", "MissingMetricError", "RunResult", "lookup", "metric_value"]
@@ -44,10 +51,26 @@ class RunResult:
     metrics: dict[str, Any] = field(default_factory=dict, repr=False)
     commit: str = ""
     test_cards: dict[str, str] = field(default_factory=dict)
+    record: LedgerRecord | None = field(default=None, repr=False)  # read from it, not the store
+    stale: tuple[str, ...] = ()  # source files (relative to src/) changed since it ran
+    not_reproduced: tuple[str, ...] = ()  # failed verifications of its records
 
     @property
     def done(self) -> bool:
         return self.state == "done"
+
+    @property
+    def flags(self) -> tuple[str, ...]:
+        """``stale`` and ``not reproduced``, where they apply (shown beside the row)."""
+        return (("stale",) if self.stale else ()) + (
+            ("not reproduced",) if self.not_reproduced else ()
+        )
+
+    @property
+    def notes(self) -> str:
+        """What the flags mean for this run, in one line (empty without flags)."""
+        parts = [f"stale: changed since it ran: {', '.join(self.stale)}"] if self.stale else []
+        return "; ".join([*parts, *self.not_reproduced])
 
 
 def _lock_held(store: RunStore, stage: str, key: str) -> bool:
@@ -68,8 +91,11 @@ def _commit(artifact: Any) -> str:
         git = artifact.read_json("provenance.json").get("git", {})
     except (OSError, ValueError, AttributeError):
         return "unknown"
-    commit = str(git.get("commit", "unknown"))[:12]
-    return f"{commit}{' (dirty)' if git.get('dirty') else ''}"
+    return _commit_text(git.get("commit", "unknown"), git.get("dirty"))
+
+
+def _commit_text(commit: Any, dirty: Any) -> str:
+    return f"{str(commit)[:12]}{' (dirty)' if dirty else ''}"
 
 
 def _counted_card(protocol: Any, counts: Any) -> str | None:
@@ -87,12 +113,14 @@ def _counted_card(protocol: Any, counts: Any) -> str | None:
 def _test_cards(artifact: Any, metrics: dict[str, Any]) -> dict[str, str]:
     """Eval artifacts: each test set's protocol card with its frame and sequence counts, from
     ``metrics.json`` (``protocol`` and ``counts``); artifacts evaluated before the eval stage
-    wrote ``counts`` have the same cards in ``per_sequence.json``."""
+    wrote ``counts`` have the same cards in ``per_sequence.json`` (a ledger record: ``cards``)."""
     counts = metrics.get("counts")
     if isinstance(counts, dict):
         cards = {str(name): _counted_card(metrics.get("protocol"), c) for name, c in counts.items()}
         if cards and all(cards.values()):
             return cards
+    if isinstance(artifact, LedgerRecord):
+        return artifact.cards
     try:
         per_sequence = artifact.read_json("per_sequence.json")
     except (OSError, ValueError):
@@ -103,8 +131,26 @@ def _test_cards(artifact: Any, metrics: dict[str, Any]) -> dict[str, str]:
             if isinstance(entry, dict) and isinstance(entry.get("card"), str)}  # fmt: skip
 
 
-def lookup(plan: RunPlan) -> RunResult:
-    """Find ``plan``'s table-stage artifact in its run store and say where it stands."""
+def _ledger_notes(plan: RunPlan, ledger: Ledger | None) -> dict[str, tuple[str, ...]]:
+    if ledger is None:
+        return {}
+    stages = [(p.stage, p.key) for p in plan.stages]
+    return {"stale": ledger.stale(stages), "not_reproduced": ledger.not_reproduced(stages)}
+
+
+def _from_record(plan: RunPlan, record: LedgerRecord, ledger: Ledger) -> RunResult:
+    metrics = record.metrics
+    cards = _test_cards(record, metrics) if plan.stage == "eval" else {}
+    provenance = record.provenance
+    return RunResult(plan, "done", metrics=metrics, test_cards=cards, record=record,
+                     commit=_commit_text(provenance.get("commit", "unknown"),
+                                         provenance.get("dirty")),
+                     **_ledger_notes(plan, ledger))  # fmt: skip
+
+
+def lookup(plan: RunPlan, ledger: Ledger | None = None) -> RunResult:
+    """Find ``plan``'s table-stage artifact in its run store, else its record in ``ledger``,
+    and say where it stands."""
     store = RunStore(plan.runs_dir)
     artifact = store.artifact(plan.stage, plan.key)
     status = artifact.status
@@ -116,7 +162,11 @@ def lookup(plan: RunPlan) -> RunResult:
         if not isinstance(metrics, dict):
             return RunResult(plan, "unreadable", "metrics.json does not hold a mapping")
         cards = _test_cards(artifact, metrics) if plan.stage == "eval" else {}
-        return RunResult(plan, "done", metrics=metrics, commit=_commit(artifact), test_cards=cards)
+        return RunResult(plan, "done", metrics=metrics, commit=_commit(artifact), test_cards=cards,
+                         **_ledger_notes(plan, ledger))  # fmt: skip
+    record = None if ledger is None else ledger.latest(plan.stage, plan.key)
+    if record is not None:
+        return _from_record(plan, record, ledger)
     if status is Status.BROKEN:
         problems = "; ".join(artifact.verify()) or "manifest mismatch"
         return RunResult(plan, "broken", f"{problems} (rerun with force=true to recompute)")

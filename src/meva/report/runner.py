@@ -14,14 +14,18 @@ subprocess (tests, debugging).
 
 from __future__ import annotations
 
+import copy
 import logging
 import re
 import subprocess
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
 
 from meva.report.compose import RunPlan, run_command
 from meva.report.failures import record_failure
@@ -114,7 +118,8 @@ def run_groups(
 ) -> list[GroupOutcome]:
     """Run each group as ``python src/run.py -m`` from ``root`` (output goes to this terminal).
 
-    ``launcher`` holds Hydra overrides such as ``hydra/launcher=local_parallel``. A group whose
+    ``launcher`` holds Hydra overrides such as ``hydra/launcher=local_parallel`` (and the
+    report's ``ledger_dir=`` / ``force_stale=true``, which no shown command carries). A group whose
     jobs fail returns non-zero; the store and the failure records say which run failed and why.
     """
     outcomes = []
@@ -132,8 +137,12 @@ def run_groups(
     return outcomes
 
 
-def run_in_process(plans: Sequence[RunPlan]) -> dict[str, str | None]:
-    """Run each plan with :func:`meva.pipeline.run` here; returns key → error text (None: ok).
+def run_in_process(
+    plans: Sequence[RunPlan], extra: Mapping[str, Any] | None = None
+) -> dict[str, str | None]:
+    """Run each plan with :func:`meva.pipeline.run` here, its config updated with ``extra``
+    (``ledger_dir``, ``force_stale``: as the multiruns get them); returns key → error text
+    (None: ok).
 
     A failure is recorded like a subprocess job's, and the next plan runs.
     """
@@ -142,8 +151,11 @@ def run_in_process(plans: Sequence[RunPlan]) -> dict[str, str | None]:
     errors: dict[str, str | None] = {}
     for i, plan in enumerate(plans, 1):
         log.info("[%d/%d] in process: %s", i, len(plans), plan.command)
+        cfg = copy.deepcopy(plan.cfg)
+        for key, value in (extra or {}).items():
+            OmegaConf.update(cfg, key, value, merge=False)
         try:
-            run(plan.cfg)
+            run(cfg)
             errors[plan.key] = None
         except Exception as error:  # recorded and reported; the next row still runs
             log.exception("run %s failed", plan.command)

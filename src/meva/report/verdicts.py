@@ -71,6 +71,7 @@ class PartVerdict:
     verdict: str
     reason: str = ""
     keys: tuple[str, ...] = ()
+    stale: tuple[str, ...] = ()  # the paired runs whose source changed since: "row 'meva' seed 0"
 
     @property
     def n(self) -> int:
@@ -107,6 +108,11 @@ class ClaimVerdict:
     @property
     def n_requested(self) -> int:
         return max(p.n_requested for p in self.parts)
+
+    @property
+    def stale(self) -> tuple[str, ...]:
+        """The stale runs (row and seed) any part pairs, each once."""
+        return tuple(dict.fromkeys(s for p in self.parts for s in p.stale))
 
 
 def t_interval(values: Sequence[float], confidence: float = CONFIDENCE) -> tuple[float, float]:
@@ -203,10 +209,24 @@ def judge_part(part: ClaimPart, table: Table) -> PartVerdict:
     notes = ["one seed: no interval"] if interval is None else []
     if len(seeds) < n_requested:
         notes.append(f"{len(seeds)} of {n_requested} requested seeds paired")
+    stale = _stale(rows, cells, seeds)
+    if stale:
+        paired = len({(r.spec.id, s) for r in rows for s in seeds})
+        mix = "every paired run is stale" if len(stale) == paired else "mixes stale and fresh seeds"
+        notes.append(f"{mix}: {', '.join(stale)} (source changed since it ran)")
     keys = [k for c in cells for s, k in zip(c.seeds, c.keys, strict=True) if s in seeds]
     return replace(judged, seeds=seeds, quantities=quantities, interval=interval,
                    verdict=decide(interval, part.threshold, part.below), reason="; ".join(notes),
-                   keys=tuple(dict.fromkeys(keys)))  # fmt: skip
+                   keys=tuple(dict.fromkeys(keys)), stale=stale)  # fmt: skip
+
+
+def _stale(
+    rows: Sequence[TableRow], cells: Sequence[Cell], seeds: Sequence[int]
+) -> tuple[str, ...]:
+    """The paired runs (row, seed) that are stale, each once."""
+    found = [f"row '{r.spec.id}' seed {s}" for r, c in zip(rows, cells, strict=True)
+             for s in c.stale_seeds if s in seeds]  # fmt: skip
+    return tuple(dict.fromkeys(found))
 
 
 def judge_claims(claims: Sequence[Claim], tables: Mapping[str, Table],

@@ -38,9 +38,12 @@ force: false
 # to paths.root_dir), every stage this run computes writes its own record there; `python
 # src/report.py run_missing=true` sets it to reports/ledger. force_stale (with ledger_dir)
 # recomputes each stage whose latest record there is stale (its source changed since it ran),
-# and every stage after it.
+# and every stage after it. ledger_arrays: the figure arrays eval runs record, entries
+# '<eval key>:<file>:<test set>' (the report sets them for the runs its figures draw; others
+# record none).
 ledger_dir: null
 force_stale: false
+ledger_arrays: null
 task_name: run
 tags: []
 

@@ -29,7 +29,7 @@ import os
 import resource
 import sys
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -332,7 +332,7 @@ def run(cfg: DictConfig) -> float | None:
         log.info("── %s %s: %s in %.0f s wall", p.stage, p.key, result.outcome.value,
                  time.perf_counter() - started)  # fmt: skip
         if source is not None and result.outcome is not Outcome.REUSED:
-            _record(ledger, result.artifact, source)
+            _record(ledger, result.artifact, source, cfg.get("ledger_arrays") or ())
         done[p.stage] = result
     last = done[plans[-1].stage]
     table = last.artifact.file("metrics.md")
@@ -375,11 +375,12 @@ def _stale_stages(ledger: Path, plans: list[StagePlan]) -> set[str]:
     return stale
 
 
-def _record(ledger: Path, artifact: Any, source: dict[str, str]) -> None:
-    """The ledger record of a stage this run computed (``ledger_dir``)."""
+def _record(ledger: Path, artifact: Any, source: dict[str, str], requests: Sequence[str]) -> None:
+    """The ledger record of a stage this run computed (``ledger_dir``), with the figure arrays
+    ``ledger_arrays`` asks of it."""
     from meva.report.ledger import write_record
 
-    path = write_record(ledger, artifact, source)
+    path = write_record(ledger, artifact, source, [str(r) for r in requests])
     log.info("%s %s recorded in the ledger <ledger_dir=%s>: %s", artifact.stage, artifact.key,
              ledger, path.name)  # fmt: skip
 

@@ -2,7 +2,8 @@
 record themselves; with the run store deleted the report is rebuilt from the ledger alone, byte
 for byte; a changed source marks rows stale (and ``rerun_stale`` recomputes them); ``verify``
 recomputes a record from scratch; and the committed ``reports/`` rebuild from the committed
-ledger. Plus the record format's pieces (arrays, paths, the metric comparison)."""
+ledger. Plus the record format's pieces (arrays, their requests, paths, the metric comparison)
+and its size: only a figure's run holds arrays."""
 
 from __future__ import annotations
 
@@ -13,12 +14,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from report_fixtures import ROOT
 
 from meva.report import ReportSettings, generate, staleness
+from meva.report.compose import RowComposer
+from meva.report.figure_arrays import array_request, requested_arrays
+from meva.report.generate import _override
 from meva.report.ledger import (
     LEDGER_DIR,
     Ledger,
+    LedgerRecord,
     _decode_array,
     _dumps,
     _encode_array,
@@ -29,6 +35,12 @@ from meva.report.verify import ATOL, RTOL, compare_metrics, verify
 
 TABLE4 = "table4_meva_ablation"
 ROWS = ("meva", "vme_only")
+FIGURE = "figures/fig4_coarse_fine.png"
+# At CI sizes (40-frame test sequences): a record without arrays is its source fingerprint,
+# config and metrics (10-17 KB); Fig. 4's run adds 3 arrays of (40, 14, 3) float32 (about 7 KB
+# of text each). docs/report.md gives the quickstart sizes.
+MAX_RECORD_BYTES = 20_000
+MAX_FIGURE_RECORD_BYTES = 45_000
 
 
 def _settings(root: Path, **options) -> ReportSettings:
@@ -78,17 +90,25 @@ def test_every_computed_stage_recorded_itself_without_machine_paths(built: Path)
         entry = "meva/training/" + {"vae": "vae", "video": "video", "eval": "eval"}[
             record.stage] + "_stage.py"  # fmt: skip
         assert entry in record.source
-    meva = next(r for r in records if r.stage == "eval" and r.metrics["model"] == "meva"
-                and r.arrays("coarse_fine.npz"))  # fmt: skip
+    # Only Fig. 4's run (MEVA, seed 0) holds arrays: the three of the one sequence it draws
+    # (the longest) of its test set, exact; the VME-only run holds none.
+    settings = _settings(built)
+    figure_key = RowComposer(ROOT, "ci", settings.overrides).plan("eval", "meva", [], 0, "f").key
+    (meva,) = [r for r in records if r.key == figure_key]
+    (vme_only,) = [r for r in records if r.stage == "eval" and r is not meva]
     stored = np.load(built / "runs" / "eval" / meva.key / "coarse_fine.npz")
     recorded = meva.arrays("coarse_fine.npz")
     for name, array in recorded.items():
         assert array.dtype == stored[name].dtype
         np.testing.assert_array_equal(array, stored[name])  # exact, NaN included
-    # Per test set, the three arrays of the one sequence a figure draws (the longest).
-    assert sorted({k.split("/")[0] for k in recorded}) == ["studio", "wild"]
-    assert len(recorded) == 6 and len(stored.files) > 6
-    assert all(k.endswith("/accel_error") for k in meva.arrays("per_frame.npz"))
+    assert sorted({k.split("/")[0] for k in recorded}) == ["wild"]
+    assert len(recorded) == 3 and len(stored.files) > 6
+    assert meva.data["arrays_requested"] == {"coarse_fine.npz": ["wild"]}
+    assert meva.arrays("per_frame.npz") is None and not meva.holds_arrays("per_frame.npz", "wild")
+    assert vme_only.data["arrays"] == {} and vme_only.arrays("coarse_fine.npz") is None
+    sizes = {r.path.stat().st_size: r for r in records}
+    assert max(s for s, r in sizes.items() if r is not meva) <= MAX_RECORD_BYTES, sizes
+    assert meva.path.stat().st_size <= MAX_FIGURE_RECORD_BYTES
 
 
 def test_a_fresh_clone_rebuilds_the_report_byte_identically_from_the_ledger(built: Path) -> None:
@@ -195,16 +215,77 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(tmp_path: Path)
         pytest.skip("no committed page has a ledger record for every row yet")
 
 
+def test_a_figure_run_without_its_arrays_is_explained_and_rerun(built: Path, tmp_path) -> None:
+    """A record written when its run was no figure's (figures.yaml changed since) holds no
+    arrays: the figure says so, and ``run_missing`` reruns the eval, which records them."""
+    root = _copy(built, tmp_path)
+    ledger = Ledger(root / "reports" / LEDGER_DIR)
+    record = next(r for r in ledger if r.arrays("coarse_fine.npz") is not None)
+    shutil.rmtree(root / "runs" / "eval" / record.key)  # read from the ledger (video: the store)
+    plain = {**record.data, "arrays_requested": {}, "arrays": {}}
+    record.path.write_text(_dumps(plain))
+    summary = generate(_settings(root))
+    (outcome,) = summary.figures
+    assert not outcome.available and not (root / "reports" / FIGURE).exists()
+    assert f"ledger record {record.run_id} of eval {record.key} holds no coarse_fine.npz " \
+           "arrays of wild" in outcome.reason  # fmt: skip
+    summary = generate(_settings(root, run_missing=True))
+    assert summary.run_errors == () and summary.figures[0].available
+    ledger = Ledger(root / "reports" / LEDGER_DIR)
+    assert len(ledger.records("eval", record.key)) == 2
+    assert ledger.latest("eval", record.key).holds_arrays("coarse_fine.npz", "wild")
+    assert (root / "reports" / FIGURE).read_bytes() == (built / "reports" / FIGURE).read_bytes()
+
+
+def test_array_requests_name_a_key_file_and_test_set() -> None:
+    requests = [array_request("eval-a", "coarse_fine.npz", "wild"),
+                array_request("eval-a", "coarse_fine.npz", "3dpw"),
+                array_request("eval-a", "per_frame.npz", "wild"),
+                array_request("eval-b", "per_frame.npz", "studio")]  # fmt: skip
+    assert requests[0] == "eval-a:coarse_fine.npz:wild"
+    assert requested_arrays(requests, "eval-a") == {"coarse_fine.npz": ("3dpw", "wild"),
+                                                    "per_frame.npz": ("wild",)}  # fmt: skip
+    assert requested_arrays(requests, "eval-c") == {}
+    # The multiruns get them as one Hydra list override (the same for every seed).
+    (parsed,) = OverridesParser.create().parse_overrides([_override("ledger_arrays", requests)])
+    assert parsed.value() == requests
+    with pytest.raises(ValueError, match="is no figure file"):
+        array_request("eval-a", "metrics.json", "wild")
+    with pytest.raises(ValueError, match="ledger_arrays entry 'eval-a:wild'"):
+        requested_arrays(["eval-a:wild"], "eval-a")
+    asked = LedgerRecord(Path("r.json"), {"arrays_requested": {"per_frame.npz": ["wild"]},
+                                          "arrays": {}})  # fmt: skip
+    assert asked.holds_arrays("per_frame.npz", "wild")
+    assert not asked.holds_arrays("per_frame.npz", "studio")
+    assert not asked.holds_arrays("coarse_fine.npz", "wild")
+    # Schema 1 recorded every test set of every figure file its artifact had.
+    assert LedgerRecord(Path("r.json"), {"arrays": {}}).holds_arrays("per_frame.npz", "wild")
+
+
 def test_arrays_round_trip_exactly_and_paths_are_refused() -> None:
+    rng = np.random.default_rng(0)
+    joints = rng.normal(size=(300, 14, 3)).astype(np.float32)
+    joints[5:9] = np.nan  # the frames the protocol excludes
+    payload = np.array([1.0, -np.inf, np.inf], dtype=np.float64)
+    payload.view(np.uint64)[0] = 0x7FF8_0000_DEAD_BEEF  # a NaN with a payload: kept, bit for bit
     for array in (np.array([[1.5, np.nan], [np.float32(0.1), -2.0]], dtype=np.float32),
-                  np.arange(6, dtype=np.float64).reshape(3, 2) / 7, np.arange(4)):  # fmt: skip
-        back = _decode_array(json.loads(json.dumps(_encode_array(array))))
-        assert back.dtype == array.dtype and back.shape == array.shape
-        np.testing.assert_array_equal(back, array)
-        back = _decode_array(json.loads(_dumps({"arrays": {"f": {"k": _encode_array(array)}}}))[
-            "arrays"]["f"]["k"])  # fmt: skip
-        assert back.dtype == array.dtype and back.shape == array.shape
-        np.testing.assert_array_equal(back, array)
+                  np.arange(6, dtype=np.float64).reshape(3, 2) / 7, np.arange(4), joints,
+                  payload, np.float32(2.5) * np.ones(()), np.zeros((0, 14, 3), np.float32),
+                  np.array([True, False]), np.arange(5, dtype=">f4")):  # fmt: skip
+        for back in (_decode_array(json.loads(json.dumps(_encode_array(array)))),
+                     _decode_array(json.loads(_dumps({"arrays": {"f": {"k": _encode_array(
+                         array)}}}))["arrays"]["f"]["k"])):  # fmt: skip
+            assert back.dtype == array.dtype.newbyteorder("<") and back.shape == array.shape
+            np.testing.assert_array_equal(back, array)
+            assert back.tobytes() == array.astype(back.dtype).tobytes()  # exact, NaNs included
+    # Byte planes compress: 300 frames of float32 joints in under 4/3 of their raw bytes.
+    assert len(_encode_array(joints)["data"]) < joints.nbytes * 4 / 3
+    # A schema-1 record's arrays (values as JSON text, NaN null) still read back.
+    old = {"dtype": "<f4", "shape": [2, 2], "data": "[1.5,null,0.1,-2.0]"}
+    np.testing.assert_array_equal(_decode_array(old), np.array([[1.5, np.nan], [0.1, -2.0]],
+                                                               dtype=np.float32))  # fmt: skip
+    with pytest.raises(ValueError, match="unknown array encoding 'gzip'"):
+        _decode_array({**old, "encoding": "gzip"})
     check_no_paths({"a": ["mm/frame^2", "checkpoints/best.ckpt", "wild/wild/seq000/mpjpe"]})
     with pytest.raises(ValueError, match=r"record\.config\.data\[1\]: '/home/x/data'"):
         check_no_paths({"config": {"data": ["ok", "/home/x/data"]}})

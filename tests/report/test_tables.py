@@ -287,8 +287,10 @@ def test_regenerating_from_the_same_store_gives_the_same_files(composer, tmp_pat
     table2 = texts[tmp_path / "reports" / "table2_sota.md"]
     assert ("| MEVA, released checkpoint (meva_3dpw.pth.tar) | no data | not in paper | no data | "
             "not in paper | no data | not in paper | 0/1 | no data |") in table2  # fmt: skip
-    assert ("row 'vibe_released_w_3dpw': video=synthetic: a released model reads the ResNet-50 "
-            "features of real video; build the report with video=vibe_db body=smpl") in table2
+    assert (
+        "row 'vibe_released_w_3dpw': video=synthetic: a released model reads the ResNet-50 "
+        "features of real video; build the report with video=vibe_db body=smpl"
+    ) in table2
     assert "released.checkpoint=/" not in table2  # no resolved path of this machine
     # The real-motion variant of Table 4, without ../shared/data under tmp_path: every row says
     # "no data" with the missing folder, and the report is still ok (no spec problem).

@@ -19,6 +19,8 @@ builders split a key at its first and last ``/``.
   refined MRR output, the joints the metrics were computed from).
 
 Both draw the longest sequence of the figure's test set. Drawing uses matplotlib's Agg canvas.
+:func:`array_requests` names what a figure's runs must record in the ledger to be redrawn from
+it (``ledger_arrays``, :mod:`meva.report.figure_arrays`).
 """
 
 from __future__ import annotations
@@ -30,18 +32,19 @@ from pathlib import Path
 
 import numpy as np
 
-from meva.report.compose import RowIssue
+from meva.report.compose import RowIssue, RunPlan
 from meva.report.figure_arrays import (
     COARSE_FINE_FILE,
     COARSE_FINE_PARTS,
     PER_FRAME_FILE,
+    array_request,
     longest_sequence,
 )
 from meva.report.results import RunResult
 from meva.report.specs import FigureSpec
 
-__all__ = ["COARSE_FINE_FILE", "PER_FRAME_FILE", "FigureOutcome", "build_figure",
-           "plot_coarse_vs_fine"]  # fmt: skip
+__all__ = ["COARSE_FINE_FILE", "PER_FRAME_FILE", "FigureOutcome", "array_requests",
+           "build_figure", "plot_coarse_vs_fine"]  # fmt: skip
 
 log = logging.getLogger(__name__)
 
@@ -65,10 +68,17 @@ class _UnavailableError(Exception):
     """Raised inside a builder: the figure cannot be drawn, and why."""
 
 
-def _load_npz(result: RunResult, name: str) -> dict[str, np.ndarray]:
+def _load_npz(result: RunResult, name: str, test_set: str) -> dict[str, np.ndarray]:
     """The arrays of ``name`` from the run's eval artifact, or from its ledger record (which
-    holds just the arrays a figure reads)."""
-    recorded = None if result.record is None else result.record.arrays(name)
+    holds just the arrays a figure reads, of the test sets its run was asked for)."""
+    record = result.record
+    if record is not None and not record.holds_arrays(name, test_set):
+        raise _UnavailableError(
+            f"the ledger record {record.run_id} of eval {result.plan.key} holds no {name} "
+            f"arrays of {test_set}: its run was not asked for them (ledger_arrays; it was no "
+            "figure's run then); `python src/report.py run_missing=true` reruns it for the figure"
+        )
+    recorded = None if record is None else record.arrays(name)
     if recorded is not None:
         return recorded
     artifact_path = result.plan.runs_dir / "eval" / result.plan.key
@@ -114,7 +124,8 @@ def _accel_over_time(spec: FigureSpec, results: Sequence[RunResult], path: Path)
     test_set = _test_set(spec, results[0])
     per_row = []
     for result in results:
-        curves = _sequences(_load_npz(result, PER_FRAME_FILE), test_set, "accel_error")
+        curves = _sequences(_load_npz(result, PER_FRAME_FILE, test_set), test_set,
+                            "accel_error")  # fmt: skip
         if not curves:
             raise _UnavailableError(
                 f"{PER_FRAME_FILE} of {result.plan.key} has no {test_set} curves"
@@ -196,7 +207,7 @@ def _coarse_vs_fine(spec: FigureSpec, results: Sequence[RunResult], path: Path) 
         raise _UnavailableError(f"joint {joint_name!r} is not a common-14 joint {COMMON14_NAMES}")
     result = results[0]
     test_set = _test_set(spec, result)
-    arrays = _load_npz(result, COARSE_FINE_FILE)
+    arrays = _load_npz(result, COARSE_FINE_FILE, test_set)
     parts = {p: _sequences(arrays, test_set, p) for p in COARSE_FINE_PARTS}
     common = set.intersection(*(set(v) for v in parts.values()))
     if not common:
@@ -215,6 +226,16 @@ _BUILDERS: dict[str, Callable[[FigureSpec, Sequence[RunResult], Path], Path]] = 
     "accel_over_time": _accel_over_time,
     "coarse_vs_fine": _coarse_vs_fine,
 }
+_FILES = {"accel_over_time": PER_FRAME_FILE, "coarse_vs_fine": COARSE_FINE_FILE}  # kind → file
+
+
+def array_requests(spec: FigureSpec, plans: Sequence[RunPlan | RowIssue]) -> list[str]:
+    """The ``ledger_arrays`` entries of figure ``spec`` drawn from ``plans`` (its rows): each
+    row's eval key, the file its kind reads and its test set (none for an unknown kind)."""
+    name = _FILES.get(spec.kind)
+    return [array_request(p.key, name, test_set) for p in plans
+            if name is not None and isinstance(p, RunPlan)
+            and (test_set := spec.source(p.data_name)) is not None]  # fmt: skip
 
 
 def _test_set(spec: FigureSpec, result: RunResult) -> str:

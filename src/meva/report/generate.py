@@ -22,7 +22,8 @@ from meva.config_checks import REAL_VIDEO_SOURCES
 from meva.report.claims import Claim, load_claims
 from meva.report.claims_page import write_claims
 from meva.report.compose import RowComposer, RowIssue, RunPlan
-from meva.report.figures import FigureOutcome, build_figure
+from meva.report.figure_arrays import requested_arrays
+from meva.report.figures import FigureOutcome, array_requests, build_figure
 from meva.report.index import write_error_page, write_index
 from meva.report.ledger import LEDGER_DIR, Ledger
 from meva.report.results import RunResult, lookup
@@ -243,6 +244,47 @@ def _lookup_all(
     return [lookup(p, ledger) if isinstance(p, RunPlan) else p for p in planned]
 
 
+def _figure_requests(
+    specs_dir: Path, composer: RowComposer, planned: dict[str, list[RunPlan | RowIssue]]
+) -> tuple[str, ...]:
+    """``ledger_arrays`` for every figure of ``figures.yaml``, chosen or not (a table's run that
+    a figure draws records its arrays even in a build without figures); ``planned``: the
+    chosen figures' plans."""
+    path = specs_dir / FIGURES_FILE
+    try:
+        specs = load_figure_specs(path) if path.is_file() else []
+    except SpecError:
+        return ()  # the error is reported when the figures are built
+    requests: dict[str, None] = {}
+    for spec in specs:
+        plans = planned.get(spec.id) or _plan_figure(spec, composer)
+        requests.update(dict.fromkeys(array_requests(spec, plans)))
+    return tuple(requests)
+
+
+def _lacking_arrays(results: Sequence[RunResult], requests: Sequence[str]) -> list[RunPlan]:
+    """The done runs read from a ledger record without the figure arrays ``requests`` ask of
+    them (their run was no figure's then), once per key: run again, they record them."""
+    chosen: dict[str, RunPlan] = {}
+    for result in results:
+        record = result.record
+        if not result.done or record is None or result.plan.stage != "eval":
+            continue
+        wanted = requested_arrays(requests, result.plan.key)
+        if any(not record.holds_arrays(n, t) for n, sets in wanted.items() for t in sets):
+            chosen.setdefault(result.plan.key, result.plan)
+    return list(chosen.values())
+
+
+def _override(key: str, value: object) -> str:
+    """``key=value`` for a multirun's command line (booleans lower case, lists ``[a,b]``)."""
+    if isinstance(value, bool):
+        return f"{key}={str(value).lower()}"
+    if isinstance(value, list | tuple):
+        return f"{key}=[{','.join(map(str, value))}]"
+    return f"{key}={value}"
+
+
 def _stale_plans(results: Sequence[RunResult]) -> list[RunPlan]:
     """The done runs whose ledger records are stale, once per key."""
     chosen: dict[str, RunPlan] = {}
@@ -259,26 +301,33 @@ def _start(settings: ReportSettings, plans: Sequence[RunPlan], extra: dict[str, 
         return [f"{k}: {e}" for k, e in run_in_process(plans, extra).items() if e]
     groups = group_plans(plans)
     log.info("%s: %d runs in %d multirun(s)", what, len(plans), len(groups))
-    words = tuple(f"{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in extra.items())
+    words = tuple(_override(k, v) for k, v in extra.items())
     outcomes = run_groups(groups, settings.root, (*settings.launcher, *words))
     return [f"`{o.group.command}` exited with {o.returncode}" for o in outcomes
             if o.returncode != 0]  # fmt: skip
 
 
 def _run(
-    settings: ReportSettings, results: Sequence[RunResult], ledger_dir: Path
-) -> tuple[list[str], float]:
-    """Run the missing plans (``run_missing``) and recompute the stale ones (``rerun_stale``),
-    restricted to ``settings.rows``, each recording itself in ``ledger_dir``; returns errors
-    and seconds."""
+    settings: ReportSettings, results: Sequence[RunResult], ledger_dir: Path,
+    requests: Sequence[str] = (),
+) -> tuple[list[str], float]:  # fmt: skip
+    """Run the missing plans (``run_missing``: also the figures' runs whose records lack the
+    arrays ``requests`` ask of them) and recompute the stale ones (``rerun_stale``), restricted
+    to ``settings.rows``, each recording itself in ``ledger_dir`` (with the figure arrays
+    ``requests`` ask of it); returns errors and seconds."""
     wanted = [r for r in results if settings.rows is None or r.plan.row_id in settings.rows]
     missing = missing_plans(wanted) if settings.run_missing else []
+    if settings.run_missing:
+        keys = {p.key for p in missing}
+        missing += [p for p in _lacking_arrays(wanted, requests) if p.key not in keys]
     stale = _stale_plans(wanted) if settings.rerun_stale else []
     if not missing and not stale:
         log.info("run_missing / rerun_stale: nothing to run")
         return [], 0.0
     started = time.perf_counter()
-    record = {"ledger_dir": str(Path(ledger_dir).resolve())}
+    record: dict[str, object] = {"ledger_dir": str(Path(ledger_dir).resolve())}
+    if requests:
+        record["ledger_arrays"] = list(requests)
     errors = _start(settings, missing, record, "run_missing") if missing else []
     if stale:
         errors += _start(settings, stale, {**record, "force_stale": True}, "rerun_stale")
@@ -380,7 +429,8 @@ def generate(settings: ReportSettings) -> ReportSummary:
     run_seconds = 0.0
     if settings.run_missing or settings.rerun_stale:
         found = [r for r in _lookup_all(every, ledger) if isinstance(r, RunResult)]
-        run_errors, run_seconds = _run(settings, found, ledger_dir)
+        requests = _figure_requests(specs_dir, composer, figure_plans)
+        run_errors, run_seconds = _run(settings, found, ledger_dir, requests)
         ledger = Ledger(ledger_dir, settings.source_dir)  # the runs' new records
     runs_dir = next((_relative(p.runs_dir, root) for p in every if isinstance(p, RunPlan)), "?")
     tables, written = [], []

@@ -8,9 +8,10 @@ SHA-256>``), so records from different sessions are different files and merge wi
 It holds the stage, key and upstream keys, the resolved stage config, ``metrics.json``, the
 provenance (commit, CPU class, precision, threads, torch version, wall time), the source
 fingerprint (:mod:`meva.report.staleness`), and for ``eval`` the protocol cards of
-``per_sequence.json`` and the arrays the figures read (:data:`~meva.report.figure_arrays.
-FIGURE_ARRAYS`). No record holds an absolute path (:func:`check_no_paths`). Checkpoints are
-never recorded.
+``per_sequence.json`` and the figure arrays its run was asked for (``ledger_arrays``,
+:mod:`meva.report.figure_arrays`: only the runs and test sets a figure draws, so most records
+hold none), each exact but compact (:func:`_encode_array`). No record holds an absolute path
+(:func:`check_no_paths`). Checkpoints are never recorded.
 
 A verification of a record (:mod:`meva.report.verify`) is its own file beside it,
 ``<run id>.verify.<verification id>.json``. :class:`Ledger` reads them back for the report.
@@ -18,12 +19,14 @@ A verification of a record (:mod:`meva.report.verify`) is its own file beside it
 
 from __future__ import annotations
 
+import base64
 import hashlib
 import json
 import math
 import os
 import re
-from collections.abc import Iterator, Mapping, Sequence
+import zlib
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -31,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from meva.report.figure_arrays import FIGURE_ARRAYS, longest_sequence
+from meva.report.figure_arrays import FIGURE_ARRAYS, longest_sequence, requested_arrays
 from meva.report.staleness import SourceTree, changed_files
 from meva.store import Artifact
 from meva.store.artifact import METRICS_NAME, PROVENANCE_NAME
@@ -41,7 +44,8 @@ __all__ = ["LEDGER_DIR", "RECORD_SCHEMA", "Ledger", "LedgerRecord", "check_no_pa
            "cpu_class", "record_provenance", "write_record", "write_verification"]  # fmt: skip
 
 LEDGER_DIR = "ledger"  # under the report's out_dir (reports/ledger/)
-RECORD_SCHEMA = 1
+RECORD_SCHEMA = 2  # 2: arrays compact (_encode_array), only those requested
+_ENCODING = "base64(zlib(byte planes))"
 _RECORD = re.compile(r"^(\d{8}T\d{6}Z-[0-9a-f]{8})\.json$")
 _VERIFY = re.compile(r"^(\d{8}T\d{6}Z-[0-9a-f]{8})\.verify\.(\d{8}T\d{6}Z-[0-9a-f]{8})\.json$")
 _PER_SEQUENCE = "per_sequence.json"
@@ -74,31 +78,27 @@ def record_provenance(stored: Mapping[str, Any]) -> dict[str, Any]:
     }  # fmt: skip
 
 
-def _number_text(value: Any, dtype: np.dtype) -> str:
-    """One array value as JSON text that reads back as exactly that value of ``dtype``: the
-    shortest decimal of its own precision (float32 ``0.1``, not float64 ``0.10000000149…``),
-    checked, else the float64 one; NaN is ``null``, infinities ``Infinity`` / ``-Infinity``."""
-    if dtype.kind != "f":
-        return json.dumps(value.item())
-    if np.isnan(value):
-        return "null"
-    if np.isinf(value):
-        return "Infinity" if value > 0 else "-Infinity"
-    text = str(value)
-    if np.asarray(float(text), dtype=dtype) == value:
-        return text
-    return repr(float(value))
-
-
 def _encode_array(array: np.ndarray) -> dict[str, Any]:
-    """``{dtype, shape, data}``; ``data`` is the JSON text of the flat values (see
-    :func:`_number_text`), put into the record as it is."""
-    text = ",".join(_number_text(v, array.dtype) for v in array.ravel())
-    return {"dtype": array.dtype.str, "shape": list(array.shape), "data": f"[{text}]"}
+    """``{dtype, shape, encoding, data}``: ``data`` is the base64 text of the zlib-compressed
+    little-endian bytes, regrouped into byte planes (every value's first byte, then every second
+    byte, ...), which compress better than the values in order (for float32 joints, 77 % of the
+    raw bytes against 93 %). Exact for every dtype, NaN payloads included."""
+    shape = list(array.shape)
+    flat = np.ascontiguousarray(array.ravel(), dtype=array.dtype.newbyteorder("<"))
+    planes = flat.view(np.uint8).reshape(-1, flat.itemsize).T.tobytes()
+    data = base64.b64encode(zlib.compress(planes, 9)).decode("ascii")
+    return {"dtype": flat.dtype.str, "shape": shape, "encoding": _ENCODING, "data": data}
 
 
 def _decode_array(entry: Mapping[str, Any]) -> np.ndarray:
+    """The array of an :func:`_encode_array` entry (or of a schema-1 one: values as JSON)."""
     dtype = np.dtype(entry["dtype"])
+    if entry.get("encoding") == _ENCODING:
+        planes = np.frombuffer(zlib.decompress(base64.b64decode(entry["data"])), np.uint8)
+        flat = planes.reshape(dtype.itemsize, -1).T.copy().view(dtype)
+        return flat.reshape(entry["shape"])
+    if "encoding" in entry:
+        raise ValueError(f"unknown array encoding {entry['encoding']!r}; known: {_ENCODING!r}")
     data = json.loads(entry["data"]) if isinstance(entry["data"], str) else entry["data"]
     if dtype.kind == "f":
         data = [math.nan if v is None else v for v in data]
@@ -123,16 +123,18 @@ def _drawn(arrays: Mapping[str, np.ndarray], parts: Sequence[str]) -> list[str]:
     return sorted(keys)
 
 
-def _figure_arrays(artifact: Artifact) -> dict[str, dict[str, Any]]:
-    """Per figure file of the artifact, the arrays a figure draws (see :func:`_drawn`)."""
+def _figure_arrays(artifact: Artifact, wanted: Mapping[str, Sequence[str]]) -> dict[str, Any]:
+    """Per figure file of ``wanted`` the artifact has, the arrays a figure draws (see
+    :func:`_drawn`) of the test sets ``wanted`` names for it."""
     out: dict[str, dict[str, Any]] = {}
-    for name, parts in FIGURE_ARRAYS.items():
+    for name, test_sets in wanted.items():
         path = artifact.file(name)
         if not path.is_file():
             continue
         with np.load(path, allow_pickle=False) as data:
-            arrays = {k: np.asarray(data[k]) for k in data.files}
-        out[name] = {k: _encode_array(arrays[k]) for k in _drawn(arrays, parts)}
+            arrays = {k: np.asarray(data[k]) for k in data.files
+                      if k.partition("/")[0] in test_sets}  # fmt: skip
+        out[name] = {k: _encode_array(arrays[k]) for k in _drawn(arrays, FIGURE_ARRAYS[name])}
     return out
 
 
@@ -166,18 +168,8 @@ def check_no_paths(obj: Any, where: str = "record") -> None:
 
 
 def _dumps(record: Mapping[str, Any]) -> str:
-    """JSON, one field a line, each array's values on one line (diffs and merges stay small)."""
-    blobs: list[str] = []
-
-    def stub(entry: Mapping[str, Any]) -> dict[str, Any]:
-        blobs.append(entry["data"])
-        return {**entry, "data": f"\0array{len(blobs) - 1}\0"}
-
-    arrays = {f: {k: stub(e) for k, e in entries.items()}
-              for f, entries in record.get("arrays", {}).items()}  # fmt: skip
-    text = json.dumps({**record, "arrays": arrays}, indent=1, ensure_ascii=False)
-    # the placeholders' quotes go: each array's values stand in the record as a JSON list
-    return re.sub(r'"\\u0000array(\d+)\\u0000"', lambda m: blobs[int(m.group(1))], text) + "\n"
+    """JSON, one field a line (each array's data is one string: diffs and merges stay small)."""
+    return json.dumps(record, indent=1, ensure_ascii=False) + "\n"
 
 
 def _stamp(iso: str | None) -> str:
@@ -194,9 +186,13 @@ def _write_new(path: Path, text: str) -> Path:
     return path
 
 
-def write_record(ledger_dir: Path, artifact: Artifact, source: Mapping[str, str]) -> Path:
+def write_record(
+    ledger_dir: Path, artifact: Artifact, source: Mapping[str, str], requests: Iterable[str] = ()
+) -> Path:
     """Record the done ``artifact`` (just computed by this process) with the ``source``
-    fingerprint taken when its stage started; returns the new file.
+    fingerprint taken when its stage started; returns the new file. ``requests``: the run's
+    ``ledger_arrays`` (:func:`~meva.report.figure_arrays.requested_arrays`); an eval record
+    holds the figure arrays of its own key's entries, and lists them in ``arrays_requested``.
 
     Raises ``ValueError`` naming the field when a value is an absolute path (nothing written).
     """
@@ -209,8 +205,10 @@ def write_record(ledger_dir: Path, artifact: Artifact, source: Mapping[str, str]
         "metrics": artifact.read_json(METRICS_NAME),
     }  # fmt: skip
     if artifact.stage == "eval":
+        wanted = requested_arrays(requests, artifact.key)
         record["cards"] = _cards(artifact)
-        record["arrays"] = _figure_arrays(artifact)
+        record["arrays_requested"] = {name: list(sets) for name, sets in wanted.items()}
+        record["arrays"] = _figure_arrays(artifact, wanted)
     check_no_paths(record, f"ledger record of {artifact.stage} {artifact.key}")
     text = _dumps(record)
     run_id = f"{_stamp(stored.get('finished_at'))}-{hashlib.sha256(text.encode()).hexdigest()[:8]}"
@@ -267,9 +265,19 @@ class LedgerRecord:
         return {k: self.data[k] for k in ("stage", "key", "upstream", "config")}
 
     def arrays(self, name: str) -> dict[str, np.ndarray] | None:
-        """The recorded arrays of figure file ``name``, or None when the artifact had none."""
+        """The recorded arrays of figure file ``name``, or None when none were (not requested,
+        or the artifact had no such file)."""
         entries = self.data.get("arrays", {}).get(name)
         return None if entries is None else {k: _decode_array(e) for k, e in entries.items()}
+
+    def holds_arrays(self, name: str, test_set: str) -> bool:
+        """Whether the run was asked to record figure file ``name``'s arrays of ``test_set``
+        (then :meth:`arrays` has them, unless its artifact had no such file). A schema-1 record
+        holds every test set of every figure file its artifact had."""
+        requested = self.data.get("arrays_requested")
+        if requested is None:
+            return "arrays" in self.data
+        return test_set in requested.get(name, ())
 
 
 class Ledger:

@@ -119,8 +119,9 @@ def run_groups(
     """Run each group as ``python src/run.py -m`` from ``root`` (output goes to this terminal).
 
     ``launcher`` holds Hydra overrides such as ``hydra/launcher=local_parallel`` (and the
-    report's ``ledger_dir=`` / ``force_stale=true``, which no shown command carries). A group whose
-    jobs fail returns non-zero; the store and the failure records say which run failed and why.
+    report's ``ledger_dir=`` / ``force_stale=true`` / ``ledger_arrays=[...]``, which no shown
+    command carries). A group whose jobs fail returns non-zero; the store and the failure
+    records say which run failed and why.
     """
     outcomes = []
     for i, group in enumerate(groups, 1):
@@ -141,8 +142,8 @@ def run_in_process(
     plans: Sequence[RunPlan], extra: Mapping[str, Any] | None = None
 ) -> dict[str, str | None]:
     """Run each plan with :func:`meva.pipeline.run` here, its config updated with ``extra``
-    (``ledger_dir``, ``force_stale``: as the multiruns get them); returns key → error text
-    (None: ok).
+    (``ledger_dir``, ``force_stale``, ``ledger_arrays``: as the multiruns get them); returns
+    key → error text (None: ok).
 
     A failure is recorded like a subprocess job's, and the next plan runs.
     """

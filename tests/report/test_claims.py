@@ -342,6 +342,15 @@ def test_the_constructed_claims_get_their_known_verdicts(composer, tmp_path) -> 
     index = (tmp_path / "reports" / "README.md").read_text()
     assert ("[claims.md](claims.md) · [csv](claims.csv) (holds 4, fails 3, inconclusive 2, "
             "not run 2)") in index  # fmt: skip
+    # The index's findings: one sentence per claim, from the same verdicts as the page.
+    assert (f"- “constructed claim must_hold” (`must_hold`) on `{corpus}`: **holds**, with "
+            "Table 4 · 3DPW · MPJPE `meva − vme_only` = -30.3 mm, 95 % interval [-34.1, -26.5], "
+            "n = 3 of 3 (claimed < 0 mm: holds).") in index  # fmt: skip
+    assert ("**not run**, with Supplementary Table 3 · 3DPW · MPJPE `meva − no_ste` not run "
+            "(row 'no_ste': not run).") in index  # fmt: skip
+    findings = index.split("## Findings")[1].split("## Figures")[0]
+    assert [line.split("(`")[1].split("`)")[0] for line in findings.splitlines()
+            if line.startswith("- ")] == list(CLAIMS)  # fmt: skip
 
 
 def test_one_seed_is_inconclusive_and_a_missing_seed_is_said(composer, tmp_path) -> None:

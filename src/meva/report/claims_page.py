@@ -25,8 +25,8 @@ from meva.report.tables import (
 )
 from meva.report.verdicts import RULE, VERDICTS, ClaimVerdict, PartVerdict
 
-__all__ = ["CLAIMS_PAGE", "render_claims_csv", "render_claims_markdown", "verdict_counts",
-           "write_claims"]  # fmt: skip
+__all__ = ["CLAIMS_PAGE", "quantity_text", "render_claims_csv", "render_claims_markdown",
+           "verdict_counts", "write_claims"]  # fmt: skip
 
 CLAIMS_PAGE = "claims"
 CSV_FIELDS = ("claim", "corpus", "claim_verdict", "part", "table", "dataset", "metric", "rows",
@@ -41,7 +41,7 @@ def verdict_counts(verdicts: Sequence[ClaimVerdict]) -> str:
     return ", ".join(f"{v} {counts[v]}" for v in VERDICTS if counts[v]) or "no claim"
 
 
-def _quantity(part: PartVerdict) -> str:
+def quantity_text(part: PartVerdict) -> str:
     """The part's quantity in words, by row ids: ``meva − vibe`` or ``meva / vibe − 1``."""
 
     def effect(a: str, b: str) -> str:
@@ -109,8 +109,9 @@ def _claim_lines(claim_id: str, verdicts: Sequence[ClaimVerdict]) -> list[str]:
     for v in verdicts:
         for i, part in enumerate(v.parts, 1):
             lines.append(
-                f"| {escape_cell(v.corpus)} | {i}. {escape_cell(part.where)} | `{_quantity(part)}` "
-                f"| {part.part.claimed(part.unit)} | {_paper_text(part, part.metric_decimals)} "
+                f"| {escape_cell(v.corpus)} | {i}. {escape_cell(part.where)} "
+                f"| `{quantity_text(part)}` | {part.part.claimed(part.unit)} "
+                f"| {_paper_text(part, part.metric_decimals)} "
                 f"| {_ours_text(part, part.metric_decimals)} | {_interval_text(part)} "
                 f"| {part.n}/{part.n_requested} | {part.verdict} |"
             )
@@ -178,7 +179,7 @@ def render_claims_csv(verdicts: Sequence[ClaimVerdict]) -> str:
                 "claim": v.claim.id, "corpus": v.corpus, "claim_verdict": v.verdict, "part": i,
                 "table": part.part.table, "dataset": part.part.dataset,
                 "metric": part.part.metric, "rows": ";".join(part.part.rows),
-                "quantity": _quantity(part), "unit": part.unit,
+                "quantity": quantity_text(part), "unit": part.unit,
                 "claimed": part.part.claimed(part.unit),
                 "paper_values": _joined([r.paper for r in part.rows]),
                 "paper": full_precision(part.paper),

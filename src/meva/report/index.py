@@ -1,8 +1,9 @@
 """``reports/README.md``, the index of the generated tables and figures, and error pages.
 
 The index lists every table with how many of its rows are done, the claims page with its
-verdict counts, every figure (drawn, or why not), and every spec that could not be read; it
-carries the command that regenerates it.
+verdict counts, the findings (each claim per corpus in one sentence, :mod:`meva.report.findings`),
+every figure (drawn, or why not), and every spec that could not be read; it carries the command
+that regenerates it.
 Like the tables it is deterministic: no clock, only what the store and the specs say.
 """
 
@@ -13,6 +14,7 @@ from pathlib import Path
 
 from meva.report.claims_page import CLAIMS_PAGE, verdict_counts
 from meva.report.figures import FigureOutcome
+from meva.report.findings import findings_lines
 from meva.report.tables import Table
 from meva.report.verdicts import ClaimVerdict
 
@@ -99,6 +101,7 @@ def write_index(
         *(_table_line(t) for t in tables),
         "",
         *_claims_lines(claims),
+        *findings_lines(claims),
         "## Figures",
         "",
         *_figure_lines(figures, out_dir),

@@ -90,6 +90,16 @@ class PartVerdict:
     def mean(self) -> float | None:
         return statistics.fmean(self.quantities) if self.quantities else None
 
+    @property
+    def stale_note(self) -> str:
+        """What the part says of the stale runs it pairs ('' when none): all stale, or mixed."""
+        if not self.stale:
+            return ""
+        paired = len(set(self.part.rows)) * len(self.seeds)
+        every = len(self.stale) == paired
+        mix = "every paired run is stale" if every else "mixes stale and fresh seeds"
+        return f"{mix}: {', '.join(self.stale)} (source changed since it ran)"
+
 
 @dataclass(frozen=True)
 class ClaimVerdict:
@@ -209,15 +219,12 @@ def judge_part(part: ClaimPart, table: Table) -> PartVerdict:
     notes = ["one seed: no interval"] if interval is None else []
     if len(seeds) < n_requested:
         notes.append(f"{len(seeds)} of {n_requested} requested seeds paired")
-    stale = _stale(rows, cells, seeds)
-    if stale:
-        paired = len({(r.spec.id, s) for r in rows for s in seeds})
-        mix = "every paired run is stale" if len(stale) == paired else "mixes stale and fresh seeds"
-        notes.append(f"{mix}: {', '.join(stale)} (source changed since it ran)")
     keys = [k for c in cells for s, k in zip(c.seeds, c.keys, strict=True) if s in seeds]
-    return replace(judged, seeds=seeds, quantities=quantities, interval=interval,
-                   verdict=decide(interval, part.threshold, part.below), reason="; ".join(notes),
-                   keys=tuple(dict.fromkeys(keys)), stale=stale)  # fmt: skip
+    judged = replace(judged, seeds=seeds, quantities=quantities, interval=interval,
+                     verdict=decide(interval, part.threshold, part.below),
+                     keys=tuple(dict.fromkeys(keys)), stale=_stale(rows, cells, seeds))  # fmt: skip
+    notes += [judged.stale_note] if judged.stale else []
+    return replace(judged, reason="; ".join(notes))
 
 
 def _stale(

@@ -58,6 +58,9 @@ training:
   epochs: 100
   lr_patience: 5
   lr_factor: 0.1
+  # plateau: the paper's ReduceLROnPlateau above; cosine: per step from lr to 0 over
+  # epochs x iters_per_epoch (the quickstart's short budget, issue #29).
+  lr_schedule: plateau
   # Gradient-norm clipping (null = none, as the original).
   grad_clip_norm: null
   num_workers: 0

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import itertools
+import math
 
 import pytest
 import torch
@@ -361,3 +363,30 @@ def test_validation_passes_mark_a_meva_as_validating(body) -> None:
     assert model.validating
     module.on_validation_epoch_end()  # no sequences: returns before logging
     assert not model.validating
+
+
+def test_cosine_schedule_anneals_per_step_to_zero(body) -> None:
+    """lr_schedule=cosine: a per-step CosineAnnealingLR over total_steps (lr → 0), for MEVA's
+    automatic optimisation and VIBE's manual one; a plateau or an unknown name is refused
+    without total_steps / by name."""
+    model = _meva(body)
+    protocol = Protocol(window=W, overlap=0, seam="none")
+    module = VideoLitModule(model, VideoLoss(), protocol, lr=1e-3, lr_schedule="cosine",
+                            total_steps=10)  # fmt: skip
+    config = module.configure_optimizers()
+    assert config["lr_scheduler"]["interval"] == "step"
+    sched, opt = config["lr_scheduler"]["scheduler"], config["optimizer"]
+    lrs = []
+    for _ in range(10):
+        opt.step()
+        sched.step()
+        lrs.append(opt.param_groups[0]["lr"])
+    assert lrs[4] == pytest.approx(1e-3 * 0.5 * (1 + math.cos(math.pi * 5 / 10)))
+    assert lrs[-1] == pytest.approx(0.0, abs=1e-12)
+    assert all(a > b for a, b in itertools.pairwise(lrs))
+    plateau = VideoLitModule(model, VideoLoss(), protocol).configure_optimizers()
+    assert plateau["lr_scheduler"]["monitor"] == "val/pa_mpjpe"
+    with pytest.raises(ValueError, match="needs total_steps"):
+        VideoLitModule(model, VideoLoss(), protocol, lr_schedule="cosine")
+    with pytest.raises(ValueError, match="lr_schedule: expected one of"):
+        VideoLitModule(model, VideoLoss(), protocol, lr_schedule="linear", total_steps=5)

@@ -106,8 +106,12 @@ LATENT_INITS = ("none", "vae_mu")
 # train_steps, validation_steps} of MEVA.project_code, which refines that μ until the decoded
 # joints fit the coarse poses' joints (train_steps: the steps in training mode, validation_steps:
 # in the video stage's checkpoint-selection passes; each absent = steps).
+# model.training.lr_schedule (absent = "plateau", the paper's ReduceLROnPlateau on validation
+# PA-MPJPE): "cosine" anneals the learning rate per step from lr to 0 over epochs ×
+# iters_per_epoch steps, the quickstart's short budget (issue #29).
 TRAINING_KEYS = frozenset({
     "lr", "weight_decay", "batch_size", "iters_per_epoch", "epochs", "lr_patience", "lr_factor",
+    "lr_schedule",
     "grad_clip_norm", "num_workers", "eval_chunk_size", "val_every_n_epochs", "disc_lr",
     "disc_weight_decay",
 })  # fmt: skip

@@ -7,8 +7,10 @@ prediction, which validation and the ``eval`` stage share.
   :func:`meva.video.dataset.mixed_training_set`), one forward pass, :class:`VideoLoss`;
 - Adam over every trainable parameter (a frozen VAE has none), lr ``lr``, weight decay
   ``weight_decay``; ``ReduceLROnPlateau`` (min, ``lr_factor``, ``lr_patience``) stepped on the
-  **validation** PA-MPJPE after each validation; the trainer's checkpoint callback keeps the best
-  epoch by the same number — the test split is never looked at;
+  **validation** PA-MPJPE after each validation (``lr_schedule="plateau"``, the paper), or a
+  per-step cosine from ``lr`` to 0 over ``total_steps`` (``"cosine"``, for short budgets); the
+  trainer's checkpoint callback keeps the best epoch by validation PA-MPJPE — the test split is
+  never looked at;
 - validation runs every validation sequence whole through :func:`predict_sequence` (all windows
   batched, the configured protocol's windows and seams, no post-filter) and scores it with
   :func:`meva.evaluation.evaluate`; logs ``val/{mpjpe,pa_mpjpe,accel_error,...}``;
@@ -74,6 +76,8 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
+
+LR_SCHEDULES = ("plateau", "cosine")
 
 _STITCHED = ("pose_6d", "shape", "cam")
 
@@ -244,6 +248,8 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         weight_decay: float = 0.0,
         lr_patience: int = 5,
         lr_factor: float = 0.1,
+        lr_schedule: str = "plateau",
+        total_steps: int | None = None,
         grad_clip_norm: float | None = None,
         eval_chunk_size: int = 32,
         val_every_n_epochs: int = 1,
@@ -266,6 +272,13 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
                 "model.training: expected lr > 0, weight_decay ≥ 0, lr_patience ≥ 0 and "
                 f"0 < lr_factor < 1; got {lr}, {weight_decay}, {lr_patience}, {lr_factor}"
             )
+        if lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"model.training.lr_schedule: expected one of {LR_SCHEDULES}, got "
+                             f"{lr_schedule!r}")  # fmt: skip
+        if lr_schedule == "cosine" and not (isinstance(total_steps, int) and total_steps > 0):
+            raise ValueError(f"lr_schedule='cosine' needs total_steps, a positive int (epochs × "
+                             f"iters_per_epoch); got {total_steps!r}")  # fmt: skip
+        self.lr_schedule, self.total_steps = lr_schedule, total_steps
         if grad_clip_norm is not None and not grad_clip_norm > 0:
             raise ValueError(
                 f"model.training.grad_clip_norm: expected > 0 or null, got {grad_clip_norm}"
@@ -300,14 +313,19 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         if not params:
             raise ValueError("the video model has no trainable parameter")
         opt = adam_optimizer(params, self.lr, self.weight_decay)
-        sched = torch.optim.lr_scheduler.ReduceLROnPlateau(
-            opt, mode="min", factor=self.lr_factor, patience=self.lr_patience
-        )
-        if self.discriminator is None:
+        if self.lr_schedule == "cosine":
+            sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=self.total_steps)
+            scheduler = {"scheduler": sched, "interval": "step", "frequency": 1}
+        else:
+            sched = torch.optim.lr_scheduler.ReduceLROnPlateau(
+                opt, mode="min", factor=self.lr_factor, patience=self.lr_patience
+            )
             scheduler = {"scheduler": sched, "monitor": "val/pa_mpjpe", "interval": "epoch",
                          "frequency": self.val_every_n_epochs, "strict": True}  # fmt: skip
+        if self.discriminator is None:
             return {"optimizer": opt, "lr_scheduler": scheduler}
-        # Manual optimisation: the plateau schedule is stepped after each validation.
+        # Manual optimisation: the cosine is stepped after each generator step, the plateau
+        # schedule after each validation.
         disc_params = list(self.discriminator.parameters())
         disc_opt = adam_optimizer(disc_params, self.disc_lr, self.disc_weight_decay)
         return [opt, disc_opt], [sched]
@@ -401,6 +419,8 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         if self.grad_clip_norm is not None:
             torch.nn.utils.clip_grad_norm_(self.generator_parameters(), self.grad_clip_norm)
         opt_g.step()
+        if self.lr_schedule == "cosine":
+            self.lr_schedulers().step()
         d_real = _lsgan_real(self.discriminator(real))
         d_fake = _lsgan_fake(self.discriminator(fake))
         d_loss = self.w_motion_disc * (d_real + d_fake)
@@ -459,7 +479,8 @@ class VideoLitModule(TrainingHooks, lightning.LightningModule):
         log.info("epoch %d validation: MPJPE %.1f, PA-MPJPE %.1f, ACC-ERR %.2f (%s)",
                  self.current_epoch, metrics["val/mpjpe"], metrics["val/pa_mpjpe"],
                  metrics["val/accel_error"], result.card)  # fmt: skip
-        if not self.automatic_optimization and not self.trainer.sanity_checking:
+        if (not self.automatic_optimization and not self.trainer.sanity_checking
+                and self.lr_schedule == "plateau"):  # fmt: skip
             sched = self.lr_schedulers()
             sched.step(metrics["val/pa_mpjpe"])
         self._val_sequences = []

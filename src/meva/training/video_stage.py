@@ -375,6 +375,8 @@ def _lit_module(
         protocol=validation_protocol(int(model_cfg["seqlen"])),
         lr=training["lr"], weight_decay=training["weight_decay"],
         lr_patience=training["lr_patience"], lr_factor=training["lr_factor"],
+        lr_schedule=training.get("lr_schedule", "plateau"),
+        total_steps=int(training["epochs"]) * int(training["iters_per_epoch"]),
         grad_clip_norm=training["grad_clip_norm"], eval_chunk_size=training["eval_chunk_size"],
         val_every_n_epochs=training["val_every_n_epochs"], w_motion_disc=w_motion_disc,
         disc_lr=training.get("disc_lr", 1e-4),

@@ -37,11 +37,15 @@ vae:
     pca_windows: 4096
 
 # The video model at quickstart sizes: narrower encoder and regressor than the paper's (1024),
-# a short budget (1,000 steps of 32 windows, about 5 min on 2 free cores) and a learning rate
-# raised for it (the paper: 5e-5 over 50,000 steps), plateau patience 2 epochs for 10 epochs.
-# 120 steps of 16 windows (the previous preset) left MEVA at 147 mm MPJPE on `wild`, worse than
-# a frame-wise MLP (110.8 mm, tests/benchmarks/calibrate_video.py); with this budget the
-# validation MPJPE was 95.8 mm after 6 of the 10 epochs (test numbers: reports/table2_sota.md).
+# a short budget (700 steps of 32 windows: 7 epochs x 100) with a learning rate raised for it and
+# annealed per step from 1e-3 to 0 by a cosine (the paper: 5e-5 over 50,000 steps on a plateau
+# schedule; lr_patience is read only by `model.training.lr_schedule=plateau`).
+# 120 steps of 16 windows (an early preset) left MEVA at 147 mm MPJPE on `wild`, worse than a
+# frame-wise MLP (110.8 mm, tests/benchmarks/calibrate_video.py). The previous budget, 10 epochs
+# on the plateau schedule (patience 2), cost 1.4x the video stage's time for test metrics that
+# are no better on any metric over 3 seeds of MEVA and VIBE (issue #29: docs/precision.md,
+# "A cheaper quickstart recipe"; model.training.epochs=10 model.training.lr_schedule=plateau
+# gives it back).
 model:
   encoder:
     hidden_size: 256
@@ -52,6 +56,7 @@ model:
     lr: 1.0e-3
     batch_size: 32
     iters_per_epoch: 100
-    epochs: 10
+    epochs: 7
     lr_patience: 2
+    lr_schedule: cosine
     eval_chunk_size: 64

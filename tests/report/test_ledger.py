@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shlex
 import shutil
 from pathlib import Path
 
@@ -200,7 +201,13 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(tmp_path: Path)
     index = (committed / "README.md").read_text()
     experiment = index.split("(experiment=")[1].split(",")[0]
     seeds = index.split(", seeds=")[1].split(")")[0]
-    summary = generate(ReportSettings(root=root, experiment=experiment, seeds=seeds))
+    # The build's config overrides (e.g. precision=fp32, which pins the keys on every CPU class)
+    # are in the command the index shows; the report's own options are not overrides.
+    command = shlex.split(index.split("Built with `")[1].split("`")[0])[2:]
+    options = ("experiment", "seeds", "tables", "figures", "claims", "rows", "out_dir")
+    overrides = tuple(w for w in command if w.partition("=")[0] not in options)
+    summary = generate(ReportSettings(root=root, experiment=experiment, seeds=seeds,
+                                      overrides=overrides))  # fmt: skip
     compared = 0
     for table in summary.tables:
         runs = [r for row in table.rows for r in row.results] + [i for row in table.rows

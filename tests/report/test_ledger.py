@@ -201,13 +201,15 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(tmp_path: Path)
     index = (committed / "README.md").read_text()
     experiment = index.split("(experiment=")[1].split(",")[0]
     seeds = index.split(", seeds=")[1].split(")")[0]
+    if seeds not in ("first", "all"):  # explicit seeds, as src/report.py parses them
+        seeds = tuple(int(s) for s in seeds.split(","))
     # The build's config overrides (e.g. precision=fp32, which pins the keys on every CPU class)
     # are in the command the index shows; the report's own options are not overrides.
-    command = shlex.split(index.split("Built with `")[1].split("`")[0])[2:]
+    built = index.split("Built with `")[1].split("`")[0]
     options = ("experiment", "seeds", "tables", "figures", "claims", "rows", "out_dir")
-    overrides = tuple(w for w in command if w.partition("=")[0] not in options)
+    overrides = tuple(w for w in shlex.split(built)[2:] if w.partition("=")[0] not in options)
     summary = generate(ReportSettings(root=root, experiment=experiment, seeds=seeds,
-                                      overrides=overrides))  # fmt: skip
+                                      overrides=overrides, command=built))  # fmt: skip
     compared = 0
     for table in summary.tables:
         runs = [r for row in table.rows for r in row.results] + [i for row in table.rows

@@ -16,12 +16,14 @@ import pytest
 
 from data_hashes import data_hashes
 
-# The generated floats depend on the CPU's vector width (numpy's SIMD kernels for sin, exp, …
-# round differently in the last bit), so each CPU class has its own bit-exact hashes: AVX-512
-# machines (recorded on the CI machines of 2026-12-18/19) and AVX2-only ones (2026-12-22; torch's
-# ATEN_CPU_CAPABILITY does not change them).
+# The generated floats differ in the last bit between CPU classes, so each class has its own
+# bit-exact hashes. "intel_avx512" was recorded on the Intel AVX-512 CI machines of
+# 2026-12-18/19. "amd" was recorded on an AVX2-only AMD EPYC (2026-12-22) and reproduced exactly
+# on an AVX-512 AMD EPYC (2026-12-24). So the split is the vendor's kernels, not the vector
+# width; torch's ATEN_CPU_CAPABILITY does not change them either. Intel machines without
+# AVX-512 have none recorded and skip.
 CI_HASHES = {
-    "avx512": {
+    "intel_avx512": {
         "motion/train": "669a61fc7661a7f73fc3a763f9b81fca40e78fce7e93cb0e0f7a82e296f3152e",
         "motion/val": "6df30a0c33312fa3662f432ba440d09ea87f476eff66cd670d449d0aec04e037",
         "motion/test": "01a1b4dc39ee4125c1b566eec705407ee2a665c029aed14b765870d541c622f3",
@@ -29,7 +31,7 @@ CI_HASHES = {
         "video/val": "b929500de9750c0fa25ead51584f5a8daf66fa48ccaa5735d3fae09f95bc8b65",
         "video/test": "f7944896caee2c2204251affff00c72dc0f2f52e95649093767fd76e6a35d97f",
     },
-    "avx2": {
+    "amd": {
         "motion/train": "b3ac86aeba9e1aa33e876ece4702d06ee2b5ebd902b8afb001049fb713630adb",
         "motion/val": "0717e2855dfa7e7650c3e03653ed1cca9475c5ce0e2757cd44a251b80633d234",
         "motion/test": "c0541d2d4db374178ca6b64d9257b7dd9b46b65b1bdb16c9d240979dd35dcc77",
@@ -44,12 +46,14 @@ def _recorded_hashes() -> dict[str, str]:
     """This machine's CPU class's hashes (skips where none are recorded: say so, and record
     them with ``python tests/data_hashes.py experiment=ci`` from a commit whose data is known)."""
     cpuinfo = Path("/proc/cpuinfo")
-    flags = set(cpuinfo.read_text().split()) if cpuinfo.exists() else set()
-    cpu_class = "avx512" if "avx512f" in flags else "avx2" if "avx2" in flags else None
-    if cpu_class is None:
-        pytest.skip("no data hashes recorded for this CPU class (neither AVX-512 nor AVX2 in "
-                    "/proc/cpuinfo); the generated floats depend on the vector width")  # fmt: skip
-    return CI_HASHES[cpu_class]
+    words = set(cpuinfo.read_text().split()) if cpuinfo.exists() else set()
+    if "AuthenticAMD" in words:
+        return CI_HASHES["amd"]
+    if "GenuineIntel" in words and "avx512f" in words:
+        return CI_HASHES["intel_avx512"]
+    pytest.skip("no data hashes recorded for this CPU class (recorded: AMD, Intel with "
+                "AVX-512; read from /proc/cpuinfo); the generated floats differ in the last bit "
+                "between classes")  # fmt: skip
 
 
 def test_ci_corpus_and_benchmark_match_the_recorded_hashes(tmp_path: Path) -> None:

@@ -264,8 +264,6 @@ POSE2SIM = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "vid
 POSE2SIM = POSE2SIM / "pose2sim_single_person" / "cam03_json"
 
 
-@pytest.mark.data
-@pytest.mark.skipif(not POSE2SIM.is_dir(), reason=f"needs the Pose2Sim clip at {POSE2SIM}")
 def _predict_real_clip(root: Path, name: str, *inputs: str) -> dict[str, np.ndarray]:
     """Run the VIBE keypoint model on the Pose2Sim clip (``inputs``: predict.input and what it
     needs), check every output a person gets (100 frames at 60 fps) and return its npz."""
@@ -293,6 +291,8 @@ def _predict_real_clip(root: Path, name: str, *inputs: str) -> dict[str, np.ndar
     return out
 
 
+@pytest.mark.data
+@pytest.mark.skipif(not POSE2SIM.is_dir(), reason=f"needs the Pose2Sim clip at {POSE2SIM}")
 def test_the_real_pose2sim_clip_gives_every_output(root: Path) -> None:
     out = _predict_real_clip(root, "cam03_json", f"predict.input={POSE2SIM}", "predict.fps=60",
                              "predict.image_size=[1088,1920]")  # fmt: skip

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -11,6 +12,10 @@ from meva.report.compose import RowComposer, RunPlan
 from meva.store import Artifact, RunStore, run_stage
 
 ROOT = Path(__file__).resolve().parents[2]
+# src/report.py as a module (it is a script, not part of the package): its command-line parser.
+_REPORT_CLI = importlib.util.spec_from_file_location("report_cli", ROOT / "src" / "report.py")
+report_cli = importlib.util.module_from_spec(_REPORT_CLI)
+_REPORT_CLI.loader.exec_module(report_cli)
 ABLATIONS = ROOT / "ablations"
 CARD = "joints=common14 | pelvis=mid(2,3) | test card"
 

@@ -2,15 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
-from report_fixtures import ROOT
-
-_SPEC = importlib.util.spec_from_file_location("report_cli", ROOT / "src" / "report.py")
-report_cli = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(report_cli)
+from report_fixtures import ROOT, report_cli
 
 
 def test_options_overrides_and_launcher_are_told_apart() -> None:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hydra.core.override_parser.overrides_parser import OverridesParser
-from report_fixtures import ROOT
+from report_fixtures import ROOT, report_cli
 
 from meva.report import ReportSettings, generate, staleness
 from meva.report.compose import RowComposer
@@ -198,18 +198,12 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(tmp_path: Path)
     for name in ("conf", "ablations"):
         (root / name).symlink_to(ROOT / name)
     shutil.copytree(committed / LEDGER_DIR, root / "reports" / LEDGER_DIR)
-    index = (committed / "README.md").read_text()
-    experiment = index.split("(experiment=")[1].split(",")[0]
-    seeds = index.split(", seeds=")[1].split(")")[0]
-    if seeds not in ("first", "all"):  # explicit seeds, as src/report.py parses them
-        seeds = tuple(int(s) for s in seeds.split(","))
-    # The build's config overrides (e.g. precision=fp32, which pins the keys on every CPU class)
-    # are in the command the index shows; the report's own options are not overrides.
-    built = index.split("Built with `")[1].split("`")[0]
-    options = ("experiment", "seeds", "tables", "figures", "claims", "rows", "out_dir")
-    overrides = tuple(w for w in shlex.split(built)[2:] if w.partition("=")[0] not in options)
-    summary = generate(ReportSettings(root=root, experiment=experiment, seeds=seeds,
-                                      overrides=overrides, command=built))  # fmt: skip
+    # The command the index shows, read as src/report.py reads it (its seeds, and config
+    # overrides such as precision=fp32, which pins the keys on every CPU class), run in the clone.
+    built = (committed / "README.md").read_text().split("Built with `")[1].split("`")[0]
+    settings = report_cli.parse(shlex.split(built)[2:])
+    assert settings.command == built
+    summary = generate(dataclasses.replace(settings, root=root))
     compared = 0
     for table in summary.tables:
         runs = [r for row in table.rows for r in row.results] + [i for row in table.rows

@@ -85,3 +85,18 @@ def test_a_row_whose_run_fails_is_recorded_and_its_table_says_why(tmp_path: Path
     again = generate(ReportSettings(**{**settings.__dict__, "run_missing": False}))
     assert again.run_errors == () and "| motion_vae | 0 | failed |" in (
         tmp_path / "reports" / "table1_vae_reconstruction.md").read_text()  # fmt: skip
+
+
+def test_run_missing_runs_the_own_corpus_and_the_figures_before_the_corpus_variants() -> None:
+    """A build cut short completes whole corpora: the variants' plans come last, whatever the
+    order of the specs."""
+    from types import SimpleNamespace
+
+    from meva.report.generate import _build_order
+
+    specs = [SimpleNamespace(name="t1", variant=None), SimpleNamespace(name="t1_mocap",
+             variant="mocap"), SimpleNamespace(name="t2", variant=None)]  # fmt: skip
+    planned = {"t1": {"a": ["t1.a.0", "t1.a.1"], "b": ["t1.b.0"]},
+               "t1_mocap": {"a": ["m.a.0"]}, "t2": {"c": ["t2.c.0"]}}  # fmt: skip
+    order = _build_order(specs, planned, {"fig": ["fig.0"]})
+    assert order == ["t1.a.0", "t1.a.1", "t1.b.0", "t2.c.0", "fig.0", "m.a.0"]

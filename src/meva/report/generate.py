@@ -405,6 +405,21 @@ def plan_every_row(settings: ReportSettings) -> list[RunPlan]:
     return [p for p in plans if isinstance(p, RunPlan)]
 
 
+def _build_order(
+    table_specs: Sequence[TableSpec], planned: dict[str, dict[str, list[RunPlan | RowIssue]]],
+    figure_plans: dict[str, list[RunPlan | RowIssue]],
+) -> list[RunPlan | RowIssue]:  # fmt: skip
+    """Every plan in the order ``run_missing`` runs them: the tables on the experiment's own
+    data, the figures (which run on it too), then the corpus variants' tables, so a build cut
+    short has completed whole corpora before it starts on the next one."""
+    own = [s for s in table_specs if s.variant is None]
+    variants = [s for s in table_specs if s.variant is not None]
+    every = [p for s in own for ps in planned[s.name].values() for p in ps]
+    every += [p for ps in figure_plans.values() for p in ps]
+    every += [p for s in variants for ps in planned[s.name].values() for p in ps]
+    return every
+
+
 def generate(settings: ReportSettings) -> ReportSummary:
     """Build (and with ``run_missing`` / ``rerun_stale``, first complete or recompute) the tables
     and figures; write them."""
@@ -423,8 +438,7 @@ def generate(settings: ReportSettings) -> ReportSummary:
     planned = {s.name: _plan_table(s, composer, _seeds(s.seeds, settings.seeds))
                for s in table_specs}  # fmt: skip
     figure_plans = {f.id: _plan_figure(f, composer) for f in figure_specs}
-    every = [p for rows in planned.values() for ps in rows.values() for p in ps]
-    every += [p for ps in figure_plans.values() for p in ps]
+    every = _build_order(table_specs, planned, figure_plans)
     run_errors: list[str] = []
     run_seconds = 0.0
     if settings.run_missing or settings.rerun_stale:

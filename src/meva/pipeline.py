@@ -332,6 +332,7 @@ def run(cfg: DictConfig) -> float | None:
         log.info("── %s %s: %s in %.0f s wall", p.stage, p.key, result.outcome.value,
                  time.perf_counter() - started)  # fmt: skip
         if source is not None and result.outcome is not Outcome.REUSED:
+            source = _imported_source(cfg, source)
             _record(ledger, result.artifact, source, cfg.get("ledger_arrays") or ())
         done[p.stage] = result
     last = done[plans[-1].stage]
@@ -358,6 +359,16 @@ def _source_fingerprint(stage: str) -> dict[str, str]:
     from meva.report.staleness import source_fingerprint
 
     return source_fingerprint(stage)
+
+
+def _imported_source(cfg: DictConfig, source: dict[str, str]) -> dict[str, str]:
+    """The fingerprint's files whose modules this process imported by now (data files kept);
+    the whole closure under ``ddp_spawn``, whose workers import what this process may not."""
+    from meva.report.staleness import imported_only
+
+    if str(cfg.trainer.get("strategy", "")) == "ddp_spawn":
+        return source
+    return imported_only(source, set(sys.modules))
 
 
 def _stale_stages(ledger: Path, plans: list[StagePlan]) -> set[str]:

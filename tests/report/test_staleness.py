@@ -10,12 +10,16 @@ from pathlib import Path
 from report_fixtures import ROOT
 
 from meva.report.staleness import (
+    CONFIG_SELECTED,
     STAGE_ENTRIES,
     SourceTree,
     changed_files,
+    imported_only,
+    module_of,
     source_closure,
     source_fingerprint,
 )
+from meva.report.staleness import _imports as _imports  # the closure's own import reader
 
 
 def _tree(tmp_path: Path) -> Path:
@@ -81,3 +85,27 @@ def test_the_entry_modules_are_those_the_pipeline_calls() -> None:
     imported = {n.module for n in ast.walk(compute) if isinstance(n, ast.ImportFrom)
                 and any(a.name.startswith("run_") for a in n.names)}  # fmt: skip
     assert imported == set(STAGE_ENTRIES.values())
+
+
+def test_a_record_keeps_the_modules_its_process_imported_and_every_data_file() -> None:
+    fingerprint = {"meva/__init__.py": "sha256:1", "meva/a/__init__.py": "sha256:2",
+                   "meva/a/entry.py": "sha256:3", "meva/b/late.py": "sha256:4",
+                   "meva/a/data.json": "sha256:5"}  # fmt: skip
+    assert module_of("meva/a/__init__.py") == "meva.a" and module_of("meva/a/data.json") is None
+    kept = imported_only(fingerprint, {"meva", "meva.a", "meva.a.entry", "numpy"})
+    assert kept == {k: v for k, v in fingerprint.items() if k != "meva/b/late.py"}
+
+
+def test_a_stages_modules_run_when_imported_unless_a_config_selects_them() -> None:
+    """The filter of :func:`imported_only` is sound only if no module a run depends on can be
+    missing from sys.modules: every closure module is imported eagerly (a cache hit skips the
+    function that would import it lazily) or is one of CONFIG_SELECTED, itself eager."""
+    for stage, entry in STAGE_ENTRIES.items():
+        # The entry's own imports, wherever they sit, run whenever it computes.
+        roots = [entry, *_imports(SourceTree(), entry, SourceTree().module_file(entry))]
+        eager = {f for root in roots for f in source_closure(root, eager_only=True)}
+        lazy = set(source_closure(entry)) - eager
+        named = {m.replace(".", "/") + ".py" for m in CONFIG_SELECTED}
+        assert lazy <= named, (stage, sorted(lazy - named))
+    for module in CONFIG_SELECTED:
+        assert source_closure(module, eager_only=True) == source_closure(module), module

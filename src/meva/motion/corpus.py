@@ -41,6 +41,7 @@ from meva.motion.amass import SHAPE_FILE_NAME, load_amass
 from meva.motion.bvh import BVH_SUFFIXES, bvh_stem
 from meva.motion.clip import MotionClip
 from meva.motion.retarget import RetargetTarget, builtin_target, cmu_subject, load_bvh
+from meva.motion.synthetic import synthetic_corpus
 
 log = logging.getLogger(__name__)
 
@@ -362,8 +363,6 @@ def load_corpus(
     elif name == "amass":
         clips = _load_amass_corpus(motion_cfg, split)
     elif name == "synthetic":
-        from meva.motion.synthetic import synthetic_corpus
-
         options = {k: v for k, v in dict(motion_cfg).items() if k != "name"}
         clips = synthetic_corpus(split, **options)
     else:

@@ -8,6 +8,12 @@ packages' ``__init__`` files Python executes on the way and the non-Python files
 modules (``skeleton_conventions.json``). Files are named by their POSIX path relative to ``src/``
 (``meva/training/vae_stage.py``), so a fingerprint holds no machine path.
 
+A record keeps, of that closure, the Python files of the modules its process had imported when the
+stage finished (:func:`imported_only`; the data files stay): a module that never ran cannot have
+changed the result, so code reached only under another configuration (a lazy import inside a
+function, e.g. another data source's) is not part of the runs that did not use it, and editing
+it does not make them stale.
+
 A run is **stale** when a file of its fingerprint has changed or gone since
 (:func:`changed_files`). ``meva.pipeline`` itself is not part of any closure: it plans keys and
 dispatches, and the config it hands over is in the key already.
@@ -17,11 +23,11 @@ from __future__ import annotations
 
 import ast
 import hashlib
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from pathlib import Path
 
-__all__ = ["SRC", "STAGE_ENTRIES", "SourceTree", "changed_files", "source_closure",
-           "source_fingerprint"]  # fmt: skip
+__all__ = ["CONFIG_SELECTED", "SRC", "STAGE_ENTRIES", "SourceTree", "changed_files",
+           "imported_only", "module_of", "source_closure", "source_fingerprint"]  # fmt: skip
 
 # src/meva/report/staleness.py → src/
 SRC = Path(__file__).resolve().parents[2]
@@ -32,6 +38,11 @@ STAGE_ENTRIES: dict[str, str] = {
     "eval": "meva.training.eval_stage",
     "released": "meva.released.stage",
 }
+# The only modules of a closure imported lazily (inside a function): each is reached only when a
+# config selects it, and imports everything it uses at its top level, so a run that used it has
+# it in sys.modules and a run that did not cannot depend on it (tests/report/test_staleness.py
+# holds every closure to this). Module → the config that selects it.
+CONFIG_SELECTED: dict[str, str] = {}
 _DATA_SUFFIXES = (".json", ".yaml", ".yml", ".txt", ".csv", ".npz", ".npy")
 
 
@@ -59,12 +70,30 @@ class SourceTree:
         return self._hashes[relative]
 
 
-def _imports(tree: SourceTree, module: str, path: Path) -> set[str]:
-    """The ``meva`` modules ``module`` imports anywhere in its body (``from meva.a import b``
-    counts as ``meva.a.b`` when that is a module, else as ``meva.a``)."""
+_DEFERRED = (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)  # bodies that run when called
+
+
+def _nodes(root: ast.AST, eager_only: bool) -> list[ast.AST]:
+    """Every node under ``root``; with ``eager_only`` none inside a function or lambda (what
+    runs when the module is imported)."""
+    if not eager_only:
+        return list(ast.walk(root))
+    out, todo = [], [root]
+    while todo:
+        node = todo.pop()
+        out.append(node)
+        todo += [c for c in ast.iter_child_nodes(node) if not isinstance(c, _DEFERRED)]
+    return out
+
+
+def _imports(tree: SourceTree, module: str, path: Path, eager_only: bool = False) -> set[str]:
+    """The ``meva`` modules ``module`` imports anywhere in its body (``eager_only``: outside
+    functions; ``from meva.a import b`` counts as ``meva.a.b`` when that is a module, else as
+    ``meva.a``)."""
     is_package = path.name == "__init__.py"
     found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+    parsed = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    for node in _nodes(parsed, eager_only):
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names if a.name.split(".")[0] == "meva")
         elif isinstance(node, ast.ImportFrom):
@@ -88,9 +117,10 @@ def _with_parents(module: str) -> list[str]:
     return [".".join(parts[: i + 1]) for i in range(len(parts))]
 
 
-def source_closure(entry: str, src: Path | None = None) -> list[str]:
+def source_closure(entry: str, src: Path | None = None, eager_only: bool = False) -> list[str]:
     """The files (POSIX, relative to ``src/``) of ``entry``'s transitive ``meva`` imports, its
-    packages' ``__init__`` files and the data files beside them, sorted."""
+    packages' ``__init__`` files and the data files beside them, sorted. ``eager_only``: only the
+    imports that run when a module is imported (not those inside functions)."""
     tree = SourceTree(src)
     if tree.module_file(entry) is None:
         raise ValueError(f"{entry}: no such module under {tree.src}")
@@ -104,7 +134,7 @@ def source_closure(entry: str, src: Path | None = None) -> list[str]:
         path = tree.module_file(module)
         if path is None:
             continue
-        for imported in _imports(tree, module, path):
+        for imported in _imports(tree, module, path, eager_only):
             todo += [m for m in _with_parents(imported) if m not in seen]
     files = {tree.module_file(m) for m in seen} - {None}
     folders = {f.parent for f in files}
@@ -119,6 +149,22 @@ def source_fingerprint(stage: str, src: Path | None = None) -> dict[str, str]:
         raise ValueError(f"stage: expected one of {sorted(STAGE_ENTRIES)}, got {stage!r}")
     tree = SourceTree(src)
     return {path: str(tree.digest(path)) for path in source_closure(STAGE_ENTRIES[stage], tree.src)}
+
+
+def module_of(relative: str) -> str | None:
+    """The dotted module of a Python file named relative to ``src/`` (``meva/a/__init__.py`` →
+    ``meva.a``), None for a data file."""
+    if not relative.endswith(".py"):
+        return None
+    parts = relative[: -len(".py")].split("/")
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imported_only(fingerprint: Mapping[str, str], modules: Collection[str]) -> dict[str, str]:
+    """``fingerprint`` restricted to the Python files of ``modules`` (e.g. ``sys.modules`` when
+    the stage finished) and every data file."""
+    return {path: digest for path, digest in fingerprint.items()
+            if module_of(path) is None or module_of(path) in modules}  # fmt: skip
 
 
 def changed_files(fingerprint: Mapping[str, str], tree: SourceTree) -> tuple[str, ...]:

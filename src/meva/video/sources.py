@@ -26,15 +26,21 @@ def video_split(cfg: DictConfig, split: str) -> dict[str, VideoDatasetPart]:
     ``synthetic`` films ``cfg.motion``'s corpus (generated once, cached under
     ``cfg.paths.cache_dir``); ``vibe_db`` reads the databases under ``cfg.video.db_dir``;
     ``threedpw`` 3DPW's sequence files and saved features under ``cfg.video.db_dir`` with
-    ``cfg.body``. Misleading combinations are refused first (:func:`check_video_config`). With
-    ``+video.features=keypoints`` every sequence's features are its 2D keypoints
-    (:mod:`meva.video.keypoint_features`); the default, ``backbone``, keeps the image features.
+    ``cfg.body``; ``real_keypoints`` the keypoint training data for real video
+    (:mod:`meva.video.real_keypoints`, with its own keypoint features). Misleading combinations
+    are refused first (:func:`check_video_config`). With ``+video.features=keypoints`` every
+    sequence's features are its 2D keypoints (:mod:`meva.video.keypoint_features`); the default,
+    ``backbone``, keeps the image features.
     """
     check_video_config(cfg)
     name = cfg.video.name
     kind = cfg.video.get("features", "backbone")
     if kind not in FEATURE_KINDS:
         raise ValueError(f"video.features: expected one of {list(FEATURE_KINDS)}, got {kind!r}")
+    if name == "real_keypoints":  # selected by config only: see staleness.CONFIG_SELECTED
+        from meva.video.real_keypoints import real_keypoint_split
+
+        return real_keypoint_split(cfg, split)
     if name == "synthetic":
         parts = synthetic_video(cfg).split(split)
     elif name == "vibe_db":
@@ -42,5 +48,6 @@ def video_split(cfg: DictConfig, split: str) -> dict[str, VideoDatasetPart]:
     elif name == "threedpw":
         parts = threedpw_split(cfg.video, split, build_body_model(**plain(cfg.body)))
     else:
-        raise ValueError(f"video.name: expected 'synthetic', 'vibe_db' or 'threedpw', got {name!r}")
+        raise ValueError(f"video.name: expected 'synthetic', 'real_keypoints', 'vibe_db' or "
+                         f"'threedpw', got {name!r}")  # fmt: skip
     return keypoint_parts(parts, int(cfg.video.get("seed", 0))) if kind == "keypoints" else parts

@@ -99,13 +99,13 @@ def test_a_record_keeps_the_modules_its_process_imported_and_every_data_file() -
 def test_a_stages_modules_run_when_imported_unless_a_config_selects_them() -> None:
     """The filter of :func:`imported_only` is sound only if no module a run depends on can be
     missing from sys.modules: every closure module is imported eagerly (a cache hit skips the
-    function that would import it lazily) or is one of CONFIG_SELECTED, itself eager."""
+    function that would import it lazily) or is imported, eagerly, by one of CONFIG_SELECTED."""
     for stage, entry in STAGE_ENTRIES.items():
         # The entry's own imports, wherever they sit, run whenever it computes.
         roots = [entry, *_imports(SourceTree(), entry, SourceTree().module_file(entry))]
         eager = {f for root in roots for f in source_closure(root, eager_only=True)}
         lazy = set(source_closure(entry)) - eager
-        named = {m.replace(".", "/") + ".py" for m in CONFIG_SELECTED}
+        named = {f for m in CONFIG_SELECTED for f in source_closure(m, eager_only=True)}
         assert lazy <= named, (stage, sorted(lazy - named))
     for module in CONFIG_SELECTED:
         assert source_closure(module, eager_only=True) == source_closure(module), module

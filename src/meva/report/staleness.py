@@ -42,7 +42,7 @@ STAGE_ENTRIES: dict[str, str] = {
 # config selects it, and imports everything it uses at its top level, so a run that used it has
 # it in sys.modules and a run that did not cannot depend on it (tests/report/test_staleness.py
 # holds every closure to this). Module → the config that selects it.
-CONFIG_SELECTED: dict[str, str] = {}
+CONFIG_SELECTED: dict[str, str] = {"meva.video.real_keypoints": "video=real_keypoints"}
 _DATA_SUFFIXES = (".json", ".yaml", ".yml", ".txt", ".csv", ".npz", ".npy")
 
 

@@ -176,22 +176,24 @@ class DetectorErrorModel:
                              f"got {self.dropout_fraction}, {self.swap_fraction}")  # fmt: skip
 
     def detect(self, keypoints: np.ndarray, fps: float, rng: np.random.Generator,
-               unit: float = 2.0) -> Detections:  # fmt: skip
+               unit: float | np.ndarray = 2.0) -> Detections:  # fmt: skip
         """Sample what the detector reports for true keypoints (T, 14, 2) (or (T, 14, 3), the
         third channel ignored) filmed at ``fps``; ``unit`` is the box side in the keypoints'
-        units (2 for crop-normalised coordinates, the side in pixels for pixels)."""
+        units, one or per frame (T,): 2 for crop-normalised coordinates, the side in pixels for
+        pixels."""
         kp = np.asarray(keypoints, dtype=np.float64)
         if kp.ndim != 3 or kp.shape[1] != len(COMMON14_NAMES) or kp.shape[2] not in (2, 3):
             raise ValueError(f"keypoints: expected (T, 14, 2 or 3), got {kp.shape}")
-        if not fps > 0 or not unit > 0:
-            raise ValueError(f"fps, unit: expected > 0, got {fps}, {unit}")
         frames, joints = kp.shape[:2]
+        side = np.broadcast_to(np.asarray(unit, dtype=np.float64), (frames,))
+        if not fps > 0 or not np.all(side > 0):
+            raise ValueError(f"fps, unit: expected > 0, got {fps}, {unit}")
         tau = self.correlation_seconds * fps
         spread = np.asarray(self.spread)[None, :, None]
         error = self.bias * rng.standard_normal((1, joints, 2))
         error = error + spread * correlated_noise(rng, (frames, joints, 2), 1.0, tau)
         error = error + self.white * rng.standard_normal((frames, joints, 2))
-        error = error * unit
+        error = error * side[:, None, None]
         confidence = self._confidence(correlated_noise(rng, (frames, joints), 1.0, tau))
         dropped = _runs(rng, (frames, joints), self.dropout_fraction, self.dropout_seconds * fps)
         swapped = _runs(rng, (frames, len(LR_PAIRS)), self.swap_fraction,

@@ -184,9 +184,12 @@ def test_verify_recomputes_a_record_from_scratch(built: Path, tmp_path: Path) ->
     assert "(not reproduced)" in md and f"eval {record.key} did not reproduce" in md
 
 
-def test_the_committed_reports_rebuild_from_the_committed_ledger(tmp_path: Path) -> None:
+def test_the_committed_reports_rebuild_from_the_committed_ledger(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Pages whose every row has a record in ``reports/ledger/`` rebuild byte for byte (with no
-    run store: a clone of the project without ``runs/``)."""
+    run store: a clone of the project without ``runs/``; ``MEVA_ROOT`` points the rows' run
+    store there, so a checkout's own ``runs/`` is not read)."""
     committed = ROOT / "reports"
     if not any(Ledger(committed / LEDGER_DIR)):
         pytest.skip(
@@ -203,6 +206,8 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(tmp_path: Path)
     built = (committed / "README.md").read_text().split("Built with `")[1].split("`")[0]
     settings = report_cli.parse(shlex.split(built)[2:])
     assert settings.command == built
+    monkeypatch.setenv("MEVA_ROOT", str(root))
+    monkeypatch.setenv("MEVA_DATA_ROOT", str(ROOT / ".." / "shared" / "data"))
     summary = generate(dataclasses.replace(settings, root=root))
     compared = 0
     for table in summary.tables:

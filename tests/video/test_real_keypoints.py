@@ -4,14 +4,17 @@ each error model, the resampling predict does, and a whole split at CI size."""
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from video_fixtures import toy_clip
 
 from ci_config import CONF, ci_cfg
+from meva import pipeline
 from meva.geometry.body import build_body_model
 from meva.plain_config import plain
 from meva.video.detector_errors import REAL_DETECTOR
@@ -27,10 +30,10 @@ from meva.video.real_keypoints import (
 from meva.video.sources import video_split
 
 
-def _cfg(*overrides: str, root: Path = Path("unused")):
-    """experiment=ci (its small synthetic motion) with video=real_keypoints's own file: the CI
-    experiment's video.splits name the benchmark's datasets."""
-    cfg = ci_cfg(root, "video")
+def _cfg(*overrides: str, root: Path = Path("unused"), run: tuple[str, ...] = ()):
+    """experiment=ci (its small synthetic motion) with video=real_keypoints's own file (the CI
+    experiment's video.splits name the benchmark's datasets); ``run``: root overrides."""
+    cfg = ci_cfg(root, "video", *run)
     video = OmegaConf.merge(OmegaConf.load(CONF / "video" / "real_keypoints.yaml"),
                             OmegaConf.from_dotlist(list(overrides)))  # fmt: skip
     OmegaConf.set_struct(cfg, False)
@@ -139,3 +142,23 @@ def test_a_split_at_ci_size_through_the_video_source(tmp_path: Path) -> None:
     again = real_keypoint_split(cfg, "train")["real3d"]
     pairs = zip(part.sequences, again.sequences, strict=True)
     assert all(np.array_equal(a.features, b.features) for a, b in pairs)
+
+
+def test_the_preset_composes_real_motion_and_this_source() -> None:
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        cfg = compose("config", overrides=["experiment=keypoints_real"])
+    assert cfg.video.name == "real_keypoints" and cfg.video.features == "keypoints"
+    assert cfg.motion.name == "mix" and cfg.model.name == "meva"
+    assert cfg.model.training.epochs == 7  # the quickstart's budget
+
+
+def test_a_keypoint_vibe_trains_and_evaluates_on_it_at_ci_size(tmp_path: Path) -> None:
+    sizes = [f"splits.{split}.{name}.{key}={value}"
+             for split, name in (("train", "real3d"), ("val", "real"), ("test", "real"))
+             for key, value in (("sequences", 2), ("frames", 40))]  # fmt: skip
+    cfg = _cfg(*sizes, root=tmp_path, run=("+ablation=vibe", "stage=all"))
+    pipeline.run(cfg)
+    (folder,) = (tmp_path / "runs" / "eval").glob("eval-*/")
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert set(metrics["test"]) == {"real"} and metrics["model"] == "vibe"
+    assert metrics["counts"]["real"]["n_sequences"] == 2

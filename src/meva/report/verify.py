@@ -122,8 +122,10 @@ def _environment(provenance: Mapping[str, Any]) -> dict[str, Any]:
 
 def _find_plan(settings: ReportSettings, record: LedgerRecord) -> tuple[RunPlan, str]:
     precision = record.provenance.get("precision") or record.data["config"].get("precision")
+    # The record's precision, once (a report built with precision=fp32 already names it).
+    others = tuple(o for o in settings.overrides if not o.startswith("precision="))
     composed = replace(settings, seeds="all" if isinstance(settings.seeds, str) else settings.seeds,
-                       overrides=(*settings.overrides, f"precision={precision}"))  # fmt: skip
+                       overrides=(*others, f"precision={precision}"))  # fmt: skip
     for plan in plan_every_row(composed):
         stages = {p.key: p.stage for p in plan.stages}
         if record.key in stages:

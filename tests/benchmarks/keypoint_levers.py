@@ -3,12 +3,13 @@
     python tests/benchmarks/keypoint_levers.py [--model vibe|meva] [--rows preset,one_body]
 
 Each row trains (or reuses) ``python src/run.py experiment=keypoints_real [+ablation=vibe]
-precision=fp32 stage=video <the row's overrides>``, scores that model on two fixed test sets —
-the preset's own test split (held-out CMU performers, sampled cameras, the measured detector)
-and the built-in benchmark's ``wild`` and ``studio`` test sets seen as keypoints
-(``experiment=quickstart +video.features=keypoints``) — under the evaluation protocol, and runs
-``stage=predict`` on the Pose2Sim clip (``../shared/data``), reading its reprojection error and
-the measures without a 3D reference (:mod:`meva.export.plausibility`). Prints one Markdown table.
+precision=fp32 stage=video <the row's overrides>`` (the row ``before``: the benchmark's
+keypoint model, ``experiment=quickstart +video.features=keypoints``), scores that model on two
+fixed test sets — the preset's own test split (held-out CMU performers, sampled cameras, the
+measured detector) and the built-in benchmark's ``wild`` and ``studio`` test sets seen as
+keypoints — under the evaluation protocol, and runs ``stage=predict`` on the Pose2Sim clip
+(``../shared/data``), reading its reprojection error and the measures without a 3D reference
+(:mod:`meva.export.plausibility`). Prints one Markdown table.
 The run store is ``MEVA_ROOT`` (as for ``src/run.py``); runs are reused when done.
 """
 
@@ -34,8 +35,9 @@ ROOT = Path(__file__).resolve().parents[2]
 CLIP = ROOT / ".." / "shared" / "data" / "video" / "pose2sim_single_person" / "cam03_json"
 PRESET = ["experiment=keypoints_real", "precision=fp32"]
 BENCHMARK = ["experiment=quickstart", "+video.features=keypoints", "precision=fp32"]
+# force=true: a prediction takes seconds, and the measures' code is not in its key.
 PREDICT = [f"predict.input={CLIP}", "predict.fps=60", "predict.image_size=[1088,1920]",
-           "predict.preview=false", "predict.bvh=false"]  # fmt: skip
+           "predict.preview=false", "predict.bvh=false", "force=true"]  # fmt: skip
 # The benchmark's in-the-wild camera family (conf/video/synthetic.yaml) as this source's ranges.
 BENCHMARK_CAMERAS = [
     "video.camera.source_fps=[30]", "video.camera.portrait=1.0", "video.camera.long_side=[1920]",
@@ -43,7 +45,9 @@ BENCHMARK_CAMERAS = [
     "video.camera.height=[0.8,1.9]", "video.camera.pan_deg_per_s=[-15,15]",
     "video.camera.follow=1.0",
 ]  # fmt: skip
+# Row id → (label, overrides on top of the preset); "before" is the benchmark's keypoint model.
 ROWS: dict[str, tuple[str, list[str]]] = {
+    "before": ("before: the benchmark's keypoint model", []),
     "preset": ("the preset: every lever on", []),
     "benchmark_detector": ("the benchmark's detector", ["video.detector.errors=benchmark"]),
     "exact_detector": ("exact detections", ["video.detector.errors=none"]),
@@ -105,7 +109,7 @@ def main() -> None:
     rows = []
     for row in args.rows.split(","):
         label, overrides = ROWS[row]
-        spec = [*PRESET, *model, *seed, *overrides]
+        spec = [*(BENCHMARK if row == "before" else PRESET), *model, *seed, *overrides]
         _run([*spec, "stage=video"])
         _run([*spec, "stage=predict", *PREDICT])
         cfg = _compose([*spec, "stage=video"])
@@ -115,9 +119,9 @@ def main() -> None:
         rows.append((row, label, video.key, scores, _clip_measures(root, video.key)))
         log.info("%s done: %s", row, {k: round(v["pa_mpjpe"], 1) for k, v in scores.items()})
     names = list(tests)
-    print(f"| row | video key | {' | '.join(names)} (MPJPE / PA-MPJPE / ACC-ERR) | clip: "
-          "reprojection px | bone CV | L/R exchanged | feet in contact | skate mm/frame | "
-          "accel mm/frame² |")  # fmt: skip
+    log.info("test sets: MPJPE / PA-MPJPE / ACC-ERR (mm, mm/frame²); the clip's measures")
+    print(f"| row | video key | {' | '.join(names)} | clip: reprojection px | bone CV | "
+          "L/R exchanged | feet in contact | skate mm/frame | accel mm/frame² |")  # fmt: skip
     print("|---|---|" + "---|" * (len(names) + len(MEASURES)))
     for row, label, key, scores, clip in rows:
         cells = [f"{scores[n]['mpjpe']:.1f} / {scores[n]['pa_mpjpe']:.1f} / "

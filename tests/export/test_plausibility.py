@@ -52,6 +52,20 @@ def test_exchanged_left_and_right_detections_are_counted() -> None:
     assert out == {"lr_swap_fraction": pytest.approx(3 / 59), "lr_pairs": 59}
 
 
+def test_a_pair_predicted_narrower_and_shifted_is_not_an_exchange() -> None:
+    """Hips detected 90 px apart, predicted 48 px apart (the body's joints) and shifted 40 px:
+    exchanging the detections fits better, but the pair still points the same way."""
+    detected = np.zeros((1, 14, 3))
+    detected[..., 2] = 1.0
+    detected[0, :, 0] = np.arange(14) * 200.0  # the other pairs far apart, not exchanged
+    detected[0, 2, :2], detected[0, 3, :2] = (400.0, 500.0), (490.0, 500.0)  # rhip, lhip
+    predicted = detected[..., :2].copy()
+    predicted[0, 2], predicted[0, 3] = (461.0, 500.0), (509.0, 500.0)
+    assert left_right_agreement(predicted, detected)["lr_swap_fraction"] == 0.0
+    predicted[0, 2], predicted[0, 3] = (509.0, 500.0), (461.0, 500.0)  # now reversed: exchanged
+    assert left_right_agreement(predicted, detected)["lr_swap_fraction"] == pytest.approx(1 / 6)
+
+
 def test_a_sinking_foot_penetrates_and_a_sliding_one_skates() -> None:
     frames = 40
     joints = _body(frames)

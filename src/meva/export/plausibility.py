@@ -12,7 +12,10 @@ joints in metres; :func:`plausibility` returns them as one flat mapping for ``me
 - **left/right agreement with the 2D** (``lr_swap_fraction``, ``lr_pairs``): for the six
   left/right pairs of common-14 (ankles, knees, hips, wrists, elbows, shoulders), in every frame
   where both detections of a pair are confident, whether the projected prediction fits them
-  better with the pair exchanged; the share of such (frame, pair) cases, of ``lr_pairs``.
+  better with the pair exchanged and points the other way (its right → left vector against the
+  detections'); the share of such (frame, pair) cases, of ``lr_pairs``. Without the direction
+  test a pair predicted narrower than detected, such as the body's hip joints inside a
+  detector's hips, counted as exchanged whenever it was shifted by half the detected width.
 - **ground** (``ground_penetration_fraction``, ``ground_penetration_mm_mean``,
   ``foot_contact_fraction``, ``foot_skate_mm_per_frame``), in the camera frame (joints +
   translation). Up is the clip's mean pelvis → neck direction; the ground is the plane normal to
@@ -89,7 +92,10 @@ def left_right_agreement(
                  + np.linalg.norm(p[:, left] - d[:, left], axis=-1))  # fmt: skip
         exchanged = (np.linalg.norm(p[:, right] - d[:, left], axis=-1)
                      + np.linalg.norm(p[:, left] - d[:, right], axis=-1))  # fmt: skip
-        swapped += int((exchanged < as_is).sum())
+        # And the pair points the other way: a pair predicted narrower than detected (the
+        # body's hip joints inside a detector's hips) may fit better exchanged without a swap.
+        reversed_ = np.einsum("ti,ti->t", p[:, left] - p[:, right], d[:, left] - d[:, right]) < 0
+        swapped += int(((exchanged < as_is) & reversed_).sum())
         seen += int(ok.sum())
     return {"lr_swap_fraction": swapped / seen if seen else float("nan"), "lr_pairs": seen}
 

@@ -13,13 +13,13 @@ from meva.report.staleness import (
     CONFIG_SELECTED,
     STAGE_ENTRIES,
     SourceTree,
+    _imports,  # the closure's own import reader
     changed_files,
     imported_only,
     module_of,
     source_closure,
     source_fingerprint,
 )
-from meva.report.staleness import _imports as _imports  # the closure's own import reader
 
 
 def _tree(tmp_path: Path) -> Path:

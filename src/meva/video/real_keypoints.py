@@ -46,6 +46,7 @@ import torch
 from omegaconf import DictConfig
 
 from meva.geometry.body import BodyModel, build_body_model
+from meva.geometry.body_arrays import NUM_BETAS
 from meva.motion.clip import MotionClip
 from meva.motion.corpus import load_corpus
 from meva.motion.resample import resample_clip, resample_poses, resample_times
@@ -79,7 +80,6 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 ERROR_MODELS = ("real", "benchmark", "none")
-_NUM_BETAS = 10
 
 
 def _pair(value: Any, name: str, positive: bool = False) -> tuple[float, float]:
@@ -200,7 +200,7 @@ def sample_placement(rng: np.random.Generator, cfg: RealKeypointConfig) -> Camer
 
 def sample_betas(rng: np.random.Generator, cfg: RealKeypointConfig) -> np.ndarray:
     """One body's shape (10,): N(0, betas_std²) per coefficient, clipped to ± betas_clip."""
-    return np.clip(cfg.betas_std * rng.standard_normal(_NUM_BETAS), -cfg.betas_clip,
+    return np.clip(cfg.betas_std * rng.standard_normal(NUM_BETAS), -cfg.betas_clip,
                    cfg.betas_clip).astype(np.float32)  # fmt: skip
 
 

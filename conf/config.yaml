@@ -44,6 +44,12 @@ force: false
 ledger_dir: null
 force_stale: false
 ledger_arrays: null
+# How `+ablation=window_90` trains its own 90-frame VAE (supp. Table 2's MEVA-90): its
+# vae.train.window_curriculum. None here (the paper trains at W = 90 from the first step); a
+# size preset whose recipe does not train at W = 90 from scratch sets one (quickstart does).
+# Outside `vae`, so that it enters no stage key but window_90's.
+long_window_vae:
+  window_curriculum: []
 task_name: run
 tags: []
 

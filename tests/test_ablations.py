@@ -15,6 +15,7 @@ from meva.geometry.body import BodyModel
 from meva.models.meva import MEVA
 from meva.models.vae import MotionVAE
 from meva.models.vibe import VIBE
+from meva.training.vae_module import parse_curriculum
 from meva.training.video_model import build_video_model, check_model_config
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -50,6 +51,8 @@ EXPECTED: dict[str, set[str]] = {
     },
     "latent_init": {"model.latent_init"},
 }
+# What an ablation changes only under some size presets (allowed, not required, at ci sizes).
+MAY_CHANGE: dict[str, set[str]] = {"window_90": {"vae.train.window_curriculum"}}
 
 
 def _compose(*overrides: str):
@@ -68,8 +71,10 @@ def _leaves(node: Any, prefix: str = "") -> dict[str, Any]:
 
 
 def _resolved(cfg) -> dict[str, Any]:
-    keep = {k: cfg[k] for k in ("model", "vae", "video", "eval", "augment", "motion", "body")}
-    return _leaves(OmegaConf.to_container(OmegaConf.create(keep), resolve=True))
+    groups = ("model", "vae", "video", "eval", "augment", "motion", "body")
+    keep = {k: cfg[k] for k in (*groups, "long_window_vae")}  # the last: read by window_90
+    resolved = OmegaConf.to_container(OmegaConf.create(keep), resolve=True)
+    return _leaves({k: resolved[k] for k in groups})
 
 
 def _covered(key: str, allowed: set[str]) -> bool:
@@ -105,7 +110,8 @@ def test_ablation_composes_builds_and_changes_only_what_it_names(name, base, bod
     assert name in cfg.tags
     changed = {k for k, v in _resolved(cfg).items() if base.get(k, object()) != v}
     changed |= set(base) - set(_resolved(cfg))  # keys the ablation removed
-    unexpected = {k for k in changed if not _covered(k, EXPECTED[name])}
+    allowed = EXPECTED[name] | MAY_CHANGE.get(name, set())
+    unexpected = {k for k in changed if not _covered(k, allowed)}
     assert not unexpected, f"+ablation={name} also changes {sorted(unexpected)}"
     named = {k for k in EXPECTED[name] if not k.endswith(".*")}
     assert named <= changed, f"+ablation={name} does not change {sorted(named - changed)}"
@@ -159,6 +165,25 @@ def test_vibe_has_no_vae(ablation, seqlen, body) -> None:
 def test_the_window_ablations_set_model_vae_and_eval_windows_together(window: int) -> None:
     cfg = _compose(f"+ablation=window_{window}")
     assert cfg.model.seqlen == cfg.vae.model.window == cfg.eval.window == window
+
+
+@pytest.mark.parametrize(
+    ("experiment", "expected"),
+    [("quickstart", [(0, 30, 1.0), (1000, 90, 0.33)]), ("paper", []), ("ci", [])],
+)
+def test_window_90_trains_its_vae_by_the_presets_long_window_curriculum(
+    experiment: str, expected: list
+) -> None:
+    """At quickstart sizes W = 90 from scratch diverges, so window_90 takes the preset's
+    curriculum; the paper trains at W = 90 from the first step, and no default VAE has one."""
+
+    def curriculum(*overrides: str) -> list:
+        cfg = _compose(f"experiment={experiment}", *overrides)
+        stages = OmegaConf.to_container(cfg.vae.train.window_curriculum, resolve=True)
+        return [tuple(s.__dict__.values()) for s in parse_curriculum(stages, cfg.vae.model.window)]
+
+    assert curriculum("+ablation=window_90") == expected
+    assert curriculum() == []
 
 
 @pytest.mark.parametrize(("other", "match"), [

@@ -36,6 +36,15 @@ vae:
   eval:
     pca_windows: 4096
 
+# `+ablation=window_90`'s own VAE at these sizes (supp. Table 2's MEVA-90; conf/config.yaml).
+# From scratch at W = 90 and lr 3e-3 it diverges: seeds 0-2 all passed a loss of 1e5 by step
+# 700 and seed 0 stopped on an infinite gradient norm at step 1425. With this curriculum, at the
+# same 2,000 steps, steps 0-999 train on 30-frame crops of the 90-frame windows at lr 3e-3 and
+# steps 1000-1999 on full windows at a third of it (docs/vae.md, "W = 90": experiment=vae_w90
+# is the same recipe with 1,000 more steps at W = 30).
+long_window_vae:
+  window_curriculum: [[0, 30], [1000, 90, 0.33]]
+
 # The video model at quickstart sizes: narrower encoder and regressor than the paper's (1024),
 # a short budget (700 steps of 32 windows: 7 epochs x 100) with a learning rate raised for it and
 # annealed per step from 1e-3 to 0 by a cosine (the paper: 5e-5 over 50,000 steps on a plateau

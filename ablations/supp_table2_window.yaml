@@ -4,8 +4,9 @@ title: Supplementary Table 2 — temporal window
 caption: >-
   VIBE trained and evaluated on 16-frame windows (its default) and on 90-frame windows, and MEVA
   on 16-, 30- and 90-frame windows: each MEVA row trains its own VAE on windows of that length
-  (+ablation=window_W; MEVA's window follows its VAE's), whatever the size preset's window. The
-  paper reports MEVA at 90 only. The "window" column is the model.seqlen each row ran with.
+  (+ablation=window_W; MEVA's window follows its VAE's), whatever the size preset's window; at
+  quickstart sizes the 90-frame VAE trains its first 1,000 steps on 30-frame crops (from scratch
+  at W = 90 that recipe diverges; docs/vae.md). The paper reports MEVA at 90 only. The "window" column is the model.seqlen each row ran with.
 stage: eval
 seeds: [0, 1, 2]
 metrics:

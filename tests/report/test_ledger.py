@@ -211,9 +211,16 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(
     summary = generate(dataclasses.replace(settings, root=root))
     compared = 0
     for table in summary.tables:
-        runs = [r for row in table.rows for r in row.results] + [i for row in table.rows
-                                                                  for i in row.issues]  # fmt: skip
-        if not runs or not all(getattr(r, "record", None) is not None for r in runs):
+        # A page is the ledger's when each of its runs is read from a record or is `not run`
+        # (a seed no session has built yet: no run store says so), and its rows without runs
+        # have no data for this corpus (the released checkpoints on the built-in benchmark).
+        results = [r for row in table.rows for r in row.results]
+        issues = [i for row in table.rows for i in row.issues]
+        if (
+            not any(r.record is not None for r in results)
+            or not all(r.record is not None or r.state == "not run" for r in results)
+            or not all(i.no_data for i in issues)
+        ):
             continue
         for suffix in (".md", ".csv"):
             name = f"{table.spec.name}{suffix}"
@@ -221,6 +228,7 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(
             compared += 1
     if not compared:
         pytest.skip("no committed page has a ledger record for every row yet")
+    assert compared == 2 * len(summary.tables), "a committed page was not compared"
 
 
 def test_a_figure_run_without_its_arrays_is_explained_and_rerun(built: Path, tmp_path) -> None:

@@ -209,7 +209,7 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(
     monkeypatch.setenv("MEVA_ROOT", str(root))
     monkeypatch.setenv("MEVA_DATA_ROOT", str(ROOT / ".." / "shared" / "data"))
     summary = generate(dataclasses.replace(settings, root=root))
-    compared = 0
+    compared, left_out = 0, []
     for table in summary.tables:
         # A page is the ledger's when each of its runs is read from a record or is `not run`
         # (a seed no session has built yet: no run store says so), and its rows without runs
@@ -221,6 +221,7 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(
             or not all(r.record is not None or r.state == "not run" for r in results)
             or not all(i.no_data for i in issues)
         ):
+            left_out.append((table.spec.name, results, issues))
             continue
         for suffix in (".md", ".csv"):
             name = f"{table.spec.name}{suffix}"
@@ -228,7 +229,11 @@ def test_the_committed_reports_rebuild_from_the_committed_ledger(
             compared += 1
     if not compared:
         pytest.skip("no committed page has a ledger record for every row yet")
-    assert compared == 2 * len(summary.tables), "a committed page was not compared"
+    # Only a page none of whose rows can be planned here, for want of the data they read (the
+    # real-motion variants without ../shared/data), may be left out.
+    unexplained = [name for name, results, issues in left_out
+                   if results or not all(i.no_data for i in issues)]  # fmt: skip
+    assert not unexplained, f"committed pages not compared: {unexplained}"
 
 
 def test_a_figure_run_without_its_arrays_is_explained_and_rerun(built: Path, tmp_path) -> None:

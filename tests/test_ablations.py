@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from dataclasses import astuple
 from pathlib import Path
 from typing import Any
 
@@ -55,9 +56,9 @@ EXPECTED: dict[str, set[str]] = {
 MAY_CHANGE: dict[str, set[str]] = {"window_90": {"vae.train.window_curriculum"}}
 
 
-def _compose(*overrides: str):
+def _compose(*overrides: str, experiment: str = "ci"):
     with initialize_config_dir(str(CONF), version_base="1.3"):
-        overrides = ["experiment=ci", "paths.root_dir=/nonexistent", *overrides]
+        overrides = [f"experiment={experiment}", "paths.root_dir=/nonexistent", *overrides]
         return compose("config", overrides=overrides)
 
 
@@ -178,9 +179,9 @@ def test_window_90_trains_its_vae_by_the_presets_long_window_curriculum(
     curriculum; the paper trains at W = 90 from the first step, and no default VAE has one."""
 
     def curriculum(*overrides: str) -> list:
-        cfg = _compose(f"experiment={experiment}", *overrides)
+        cfg = _compose(*overrides, experiment=experiment)
         stages = OmegaConf.to_container(cfg.vae.train.window_curriculum, resolve=True)
-        return [tuple(s.__dict__.values()) for s in parse_curriculum(stages, cfg.vae.model.window)]
+        return [astuple(s) for s in parse_curriculum(stages, cfg.vae.model.window)]
 
     assert curriculum("+ablation=window_90") == expected
     assert curriculum() == []
